@@ -1,0 +1,123 @@
+"""Exceptions and warnings raised by openmm-hshake.
+
+Every concrete error derives from :class:`HSHAKEError` and from the builtin
+exception it refines, so ``except ValueError`` keeps working for callers that
+do not know this package.  Errors carry the offending indices and residuals as
+attributes, not only in their message.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "HSHAKEError",
+    "HSHAKEWarning",
+    "ConstraintGeometryError",
+    "OverlapError",
+    "WallPenetrationError",
+    "NonFiniteForceError",
+    "NonFinitePositionError",
+    "UnsupportedForceError",
+    "PlatformNotAvailableError",
+    "ConvergenceError",
+]
+
+
+class HSHAKEError(Exception):
+    """Root of every error raised by openmm-hshake."""
+
+
+class HSHAKEWarning(UserWarning):
+    """Root of every warning issued by openmm-hshake."""
+
+
+class ConstraintGeometryError(HSHAKEError, ValueError):
+    """A constraint (or constraint set) is singular, impossible or redundant.
+
+    Attributes
+    ----------
+    constraint_index : int or None
+        Index of the offending constraint in its :class:`ConstraintSet`.
+    particle_indices : tuple of int
+        Particles of that constraint.
+    """
+
+    def __init__(self, message, constraint_index=None, particle_indices=()):
+        super().__init__(message)
+        self.constraint_index = constraint_index
+        self.particle_indices = tuple(int(p) for p in particle_indices)
+
+
+class OverlapError(HSHAKEError, ValueError):
+    """Two beads coincide (or overlap where the model cannot represent it)."""
+
+    def __init__(self, message, particle_indices=(), distance=None):
+        super().__init__(message)
+        self.particle_indices = tuple(int(p) for p in particle_indices)
+        self.distance = distance
+
+
+class WallPenetrationError(HSHAKEError, ValueError):
+    """A bead centre lies below the no-slip wall plane.
+
+    Attributes
+    ----------
+    particle_indices : tuple of int
+        The beads below the wall.
+    height : float
+        Height of the lowest offending centre above the wall (negative).
+    """
+
+    def __init__(self, message, particle_indices=(), height=None):
+        super().__init__(message)
+        self.particle_indices = tuple(int(p) for p in particle_indices)
+        self.height = height
+
+
+class NonFiniteForceError(HSHAKEError, FloatingPointError):
+    """A force (or velocity) computed for the step is NaN or infinite."""
+
+    def __init__(self, message, particle_indices=()):
+        super().__init__(message)
+        self.particle_indices = tuple(int(p) for p in particle_indices)
+
+
+class NonFinitePositionError(HSHAKEError, ValueError):
+    """Positions handed to a mobility model or solver are NaN or infinite."""
+
+    def __init__(self, message, particle_indices=()):
+        super().__init__(message)
+        self.particle_indices = tuple(int(p) for p in particle_indices)
+
+
+class UnsupportedForceError(HSHAKEError, NotImplementedError):
+    """The System holds a force the overdamped integrator cannot honour."""
+
+    def __init__(self, message, force_index=None, force_name=None):
+        super().__init__(message)
+        self.force_index = force_index
+        self.force_name = force_name
+
+
+class PlatformNotAvailableError(HSHAKEError, NotImplementedError):
+    """A kernel platform was requested that cannot be loaded here."""
+
+
+class ConvergenceError(HSHAKEError, RuntimeError):
+    """A constraint solve did not converge within its iteration limit.
+
+    Attributes
+    ----------
+    result : ConstraintSolveResult
+        Diagnostics of the failed solve (iterations, residual, worst constraint).
+    constraint_index : int
+        The constraint holding the largest residual.
+    residual : float
+        Its relative residual.
+    """
+
+    def __init__(self, message, result=None):
+        super().__init__(message)
+        self.result = result
+        self.constraint_index = None if result is None else result.worst_constraint
+        self.residual = None if result is None else result.residual
+        self.particle_indices = () if result is None else tuple(result.worst_particles)

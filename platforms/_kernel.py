@@ -1,0 +1,33 @@
+"""The kernel protocol every platform module implements.
+
+All arrays are C-contiguous float64; positions have shape ``(n, 3)`` and are
+already shifted so that the wall (if any) is the plane z = 0.  ``model`` is one
+of :data:`MODELS`.  ``a`` is the bead radius and ``eta`` the viscosity, both
+bare floats in one consistent unit system.  Kernels do no input validation:
+the public classes in :mod:`openmm_hshake.mobility` do it once.
+
+Mobility kernels
+----------------
+``mobility_matrix(x, a, eta, model, rotation) -> ndarray``
+    Dense ``(3n, 3n)`` torque-free translational mobility (the UF block), or
+    with ``rotation=True`` the ``(6n, 6n)`` grand mobility
+    ``[[UF, UT], [WF, WT]]``, each block particle-major.
+``mobility_apply(x, a, eta, model, forces, torques) -> (U, W)``
+    Matrix-free product.  ``torques`` may be ``None``: then ``U = UF·F`` and
+    ``W`` is ``None``.  ``U`` and ``W`` have shape ``(n, 3)``.
+``mobility_pair_blocks(x, a, eta, model, i, j) -> ndarray``
+    The 3×3 UF blocks μ_ij for the index arrays ``i`` and ``j`` (shape
+    ``(m, 3, 3)``); ``i == j`` gives self blocks.
+"""
+
+MODELS = ("free_draining", "rpy", "rpy_wall")
+
+REQUIRED = ("mobility_matrix", "mobility_apply", "mobility_pair_blocks")
+
+
+def check_platform(module):
+    """Raise AttributeError if ``module`` lacks a kernel of the protocol."""
+    missing = [name for name in REQUIRED if not hasattr(module, name)]
+    if missing:
+        raise AttributeError(f"platform {module.__name__} lacks kernels {missing}")
+    return module
