@@ -1,0 +1,340 @@
+"""Constraint solvers in the mobility metric: HSHAKE and its relatives.
+
+All solvers solve the undetermined-parameters correction of Kutteh (2004),
+Eq. (12)::
+
+    r_i = r'_i − δt Σ_k γ_k Σ_{j∈n_k} μ_ij(t0) · ∇_j σ_k(t0)      (all i)
+
+with the γ_k chosen so that σ_k(r) = 0 for every constraint.  Write
+g_ik = −δt Σ_j μ_ij(t0) ∇_jσ_k(t0), the displacement of particle i per unit
+γ_k; hydrodynamic interactions make g_ik non-zero for every particle.
+
+Solvers (``solver=``):
+
+``"hshake"``
+    The decoupled scheme (Sec. III B, D): stage I is a Gauss–Seidel sweep over
+    the constraints moving only each constraint's own particles (Eqs. 26, 29);
+    stage II gives every constrained particle the far-field part of that
+    iteration's corrections in one mobility product (Eqs. 30, 49); the second
+    part moves the unconstrained particles once, after convergence
+    (Eqs. 23, 51).
+``"shake_star"``
+    SHAKE* (Sec. III C): stage I only; unconstrained particles untouched.
+    Deliberately wrong — it drops hydrodynamic coupling between constraints —
+    and kept to show the error HSHAKE avoids.
+``"coupled"``
+    The coupled technique (Sec. III A, Eqs. 20–23): all γ at once, iterating
+    the l×l linear system A(r', t0) Δγ = −σ with the quadratic terms carried
+    by re-evaluating σ at the corrected positions.
+``"direct"``
+    The direct method (Sec. II, Eqs. 5–6) applies no position correction:
+    the constraint forces enter the velocities (:func:`projected_velocities`)
+    and the constraints drift.
+``"direct_correction"``
+    The direct method followed by the drift correction of the Appendix: the
+    HSHAKE iteration applied to the direct-method positions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ConstraintGeometryError, ConvergenceError, NonFinitePositionError
+from .constraints import constraint_kernels
+from .results import ConstraintSolveResult
+
+__all__ = ["SOLVERS", "solve", "projected_velocities", "LocalCorrection", "scatter_to_particles"]
+
+SOLVERS = ("hshake", "shake_star", "coupled", "direct", "direct_correction")
+
+
+def scatter_to_particles(per_slot, indices, n):
+    """Sum per-constraint-slot vectors ``(l, 4, 3)`` onto particles ``(n, 3)``."""
+    mask = indices >= 0
+    idx = indices[mask]
+    vals = per_slot[mask]
+    out = np.empty((n, 3))
+    for c in range(3):
+        out[:, c] = np.bincount(idx, weights=vals[:, c], minlength=n)
+    return out
+
+
+class LocalCorrection:
+    """Everything the correction needs at t0.
+
+    Holds ∇σ_k(t0) for every constraint slot and the local displacements
+    g_ik for i ∈ n_k (the constraint's own particles), built from the 3×3
+    mobility blocks μ_ij(t0) of each constraint in one block evaluation.
+
+    Parameters
+    ----------
+    x0 : (n, 3) ndarray
+        Positions at t0.
+    constraints : ConstraintSet
+    mobility : MobilityModel
+    dt : float
+        Time step δt.
+    """
+
+    def __init__(self, x0, constraints, mobility, dt):
+        self.x0 = x0
+        self.dt = float(dt)
+        self.constraints = constraints
+        self.mobility = mobility
+        self.grad0 = constraints.gradients(x0)  # (l, 4, 3)
+        idx = constraints.indices
+        l = len(idx)
+        s, t = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
+        pi, pj = idx[:, s.ravel()], idx[:, t.ravel()]
+        mask = (pi >= 0) & (pj >= 0)
+        blocks = np.zeros((l, 16, 3, 3))
+        blocks[mask] = mobility.pair_blocks(x0, np.stack([pi[mask], pj[mask]], axis=-1))
+        blocks = blocks.reshape(l, 4, 4, 3, 3)
+        # g_ik = -δt Σ_{j∈n_k} μ_ij ∇_jσ_k, for i ∈ n_k   (Eq. 12)
+        self.g_local = np.ascontiguousarray(
+            -self.dt * np.einsum("kstab,ktb->ksa", blocks, self.grad0))
+
+    def constraint_forces(self, gamma):
+        """Σ_k γ_k ∇σ_k(t0) as per-particle vectors (n, 3)."""
+        n = len(self.x0)
+        return scatter_to_particles(gamma[:, None, None] * self.grad0,
+                                    self.constraints.indices, n)
+
+    def full_displacement(self, gamma):
+        """Σ_k γ_k g_ik for every particle i: one mobility product."""
+        return -self.dt * self.mobility.apply(self.x0, self.constraint_forces(gamma))
+
+    def local_displacement(self, gamma):
+        """Σ_{k∈C_i} γ_k g_ik: the part stage I already applied."""
+        return scatter_to_particles(gamma[:, None, None] * self.g_local,
+                                    self.constraints.indices, len(self.x0))
+
+
+def _worst(constraints, x):
+    res = constraints.residuals(x)
+    if len(res) == 0:
+        return 0.0, -1, ()
+    k = int(np.argmax(res))
+    return float(res[k]), k, tuple(int(p) for p in constraints.indices[k] if p >= 0)
+
+
+def _raise_singular(constraints, k, x):
+    particles = tuple(int(p) for p in constraints.indices[k] if p >= 0)
+    constraints.check_geometry(x)  # raises with the precise reason when it can
+    raise ConstraintGeometryError(
+        f"constraint {k} ({constraints[k].kind} on particles {particles}) has a singular "
+        "linearisation: its gradient is orthogonal to its own correction direction",
+        constraint_index=k, particle_indices=particles)
+
+
+def _check_finite(x, constraints, solver, nit, products):
+    if not np.isfinite(x).all():
+        bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
+        raise NonFinitePositionError(
+            f"{solver}: positions of particle(s) {bad[:10].tolist()} became non-finite "
+            f"after {nit} iterations", bad)
+
+
+def _hshake(x, corr, tol, max_iterations, kernels, stage_two, solver):
+    """Stages I and II iterated to convergence; returns (x, Γ, nit, products, status)."""
+    cs = corr.constraints
+    l = len(cs)
+    total = np.zeros(l)
+    constrained = cs.constrained_particles
+    products = 0
+    for nit in range(1, max_iterations + 1):
+        gamma = np.zeros(l)
+        # Stage I, Eqs. (26) and (29): Gauss–Seidel over constraints, own particles only
+        n_out = kernels.stage_one_sweep(x, cs.kinds, cs.indices, cs.targets,
+                                        corr.g_local, tol, gamma)
+        if n_out < 0:
+            _raise_singular(cs, -n_out - 1, x)
+        if n_out == 0:
+            return x, total, nit, products, 0
+        total += gamma
+        if stage_two:
+            # Stage II, Eqs. (30)/(49): far-field part Σ_{k∉C_i} γ_k(q) g_ik for i ∈ P_c
+            far = corr.full_displacement(gamma) - corr.local_displacement(gamma)
+            products += 1
+            x[constrained] += far[constrained]
+        _check_finite(x, cs, solver, nit, products)
+        if stage_two and np.all(np.abs(cs.values(x)) < tol):
+            return x, total, nit, products, 0
+    return x, total, max_iterations, products, 1
+
+
+def _jacobian_on(constraints, grad, subset, n):
+    """Dense Jacobian (l, 3|subset|) of the constraints with respect to ``subset``."""
+    pos = -np.ones(n, dtype=np.int64)
+    pos[subset] = np.arange(len(subset))
+    l = len(constraints)
+    jac = np.zeros((l, len(subset), 3))
+    idx = constraints.indices
+    for s in range(4):
+        p = idx[:, s]
+        ok = p >= 0
+        np.add.at(jac, (np.flatnonzero(ok), pos[p[ok]]), grad[ok, s])
+    return jac.reshape(l, 3 * len(subset))
+
+
+def _block_matrix(mobility, x, subset):
+    """Dense translational mobility restricted to the particles ``subset``."""
+    m = len(subset)
+    i, j = np.meshgrid(subset, subset, indexing="ij")
+    blocks = mobility.pair_blocks(x, np.stack([i.ravel(), j.ravel()], axis=-1))
+    return blocks.reshape(m, m, 3, 3).transpose(0, 2, 1, 3).reshape(3 * m, 3 * m)
+
+
+def _coupled(x, corr, tol, max_iterations, solver):
+    """Coupled technique, Sec. III A: A(r', t0) Δγ = −σ(r(γ)) iterated."""
+    cs = corr.constraints
+    n = len(x)
+    c = cs.constrained_particles
+    mu_cc = _block_matrix(corr.mobility, corr.x0, c)
+    jac0 = _jacobian_on(cs, corr.grad0, c, n)
+    g_c = -corr.dt * mu_cc @ jac0.T  # (3|c|, l): g_ik for i ∈ P_c, all k
+    x_pred_c = x[c].copy()
+    jac_pred = _jacobian_on(cs, cs.gradients(x), c, n)
+    a = jac_pred @ g_c  # A(r', t0), Eq. (20)
+    try:
+        lu = _lu_factor(a)
+    except np.linalg.LinAlgError as exc:
+        raise ConstraintGeometryError(
+            f"{solver}: the constraint matrix A = ∇σ·μ·∇σ is singular ({exc}); the constraint "
+            "set is redundant or its geometry degenerate") from exc
+    gamma = np.zeros(len(cs))
+    for nit in range(1, max_iterations + 1):
+        sigma = cs.values(x)
+        if np.all(np.abs(sigma) < tol):
+            return x, gamma, nit - 1, 0, 0
+        gamma -= _lu_solve(lu, sigma)
+        x[c] = x_pred_c + (g_c @ gamma).reshape(-1, 3)
+        _check_finite(x, cs, solver, nit, 0)
+    sigma = cs.values(x)
+    return x, gamma, max_iterations, 0, (0 if np.all(np.abs(sigma) < tol) else 1)
+
+
+def _lu_factor(a):
+    import scipy.linalg
+
+    return scipy.linalg.lu_factor(a, check_finite=True)
+
+
+def _lu_solve(lu, b):
+    import scipy.linalg
+
+    return scipy.linalg.lu_solve(lu, b)
+
+
+def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6,
+          max_iterations=1000, platform=None, correction=None):
+    """Correct predicted positions so that every constraint holds (Eq. 12).
+
+    Parameters
+    ----------
+    x_pred : (n, 3) ndarray
+        Unconstrained predicted positions r'(t0 + δt).  Not modified.
+    x0 : (n, 3) ndarray
+        Positions at t0, where the mobility and the gradients are taken.
+    constraints : ConstraintSet
+    mobility : MobilityModel
+    dt : float
+        Time step δt (same units as the mobility's).
+    solver : str
+        One of :data:`SOLVERS`.
+    tolerance : float
+        Relative tolerance χ: constraint k holds when |σ_k| < χ·scale_k
+        (scale d² for distances, α for angles, |β| or 1 rad for torsions).
+    max_iterations : int
+    platform : str or None
+        Kernel platform for the stage I sweep; default: the mobility's.
+    correction : LocalCorrection or None
+        Reuse quantities already computed at t0.
+
+    Returns
+    -------
+    x : (n, 3) ndarray
+        Constrained positions.
+    result : ConstraintSolveResult
+
+    Raises
+    ------
+    ConvergenceError
+        If the constraints are not satisfied after ``max_iterations``; its
+        ``result`` holds the diagnostics.  ``x_pred`` is left untouched.
+    ConstraintGeometryError
+        If the geometry is singular.
+    """
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown solver {solver!r}; choose one of {SOLVERS}")
+    x = np.array(x_pred, dtype=np.float64, copy=True)
+    cs = constraints
+    l = len(cs)
+    if l == 0 or solver == "direct":
+        residual, worst, particles = _worst(cs, x)
+        status = 4 if l == 0 else 0
+        result = ConstraintSolveResult.make(
+            status, solver=solver, nit=0, residual=residual, worst_constraint=worst,
+            worst_particles=particles, multipliers=np.zeros(l))
+        return x, result
+    tol = float(tolerance) * cs.scales
+    kernels = constraint_kernels(platform if platform is not None else mobility.platform)
+    corr = correction if correction is not None else LocalCorrection(x0, cs, mobility, dt)
+    hi = mobility.has_hydrodynamic_interactions
+    if solver == "coupled":
+        x, gamma, nit, products, status = _coupled(x, corr, tol, max_iterations, solver)
+        products += len(cs.constrained_particles)  # dense μ_cc stands for |P_c| products
+    else:
+        stage_two = solver != "shake_star" and hi
+        x, gamma, nit, products, status = _hshake(x, corr, tol, max_iterations, kernels,
+                                                  stage_two, solver)
+    # Second part, Eqs. (23)/(51): unconstrained particles, once, without iteration
+    free = np.setdiff1d(np.arange(len(x)), cs.constrained_particles, assume_unique=True)
+    if solver != "shake_star" and hi and len(free) and status == 0:
+        x[free] = x_pred[free] + corr.full_displacement(gamma)[free]
+        products += 1
+    residual, worst, particles = _worst(cs, x)
+    result = ConstraintSolveResult.make(
+        status, solver=solver, nit=nit, residual=residual, worst_constraint=worst,
+        worst_particles=particles, n_mobility_products=products, n_block_evaluations=1,
+        multipliers=gamma)
+    if status != 0:
+        raise ConvergenceError(
+            f"{solver} did not converge in {nit} iterations: constraint {worst} on particles "
+            f"{particles} has relative residual {residual:.3e} (tolerance {tolerance:g})",
+            result)
+    return x, result
+
+
+def projected_velocities(x, forces, constraints, mobility):
+    """Velocities of the direct method, Sec. II (Eqs. 5–6).
+
+    U = μ(F + F^c) with constraint forces F^c = −Σ_k λ_k ∇σ_k, where
+    A λ = b, A = ∇σ·μ·∇σ and b_k = ∇σ_k·μF, so that dσ/dt = 0.  This is the
+    mobility-metric projection U = (I − μG(GᵀμG)⁻¹Gᵀ) μF.
+
+    Returns
+    -------
+    U : (n, 3) ndarray
+    n_products : int
+        Mobility products used (the dense μ on P_c counts as |P_c|).
+    """
+    u0 = mobility.apply(x, forces)
+    cs = constraints
+    if len(cs) == 0:
+        return u0, 1
+    n = len(x)
+    c = cs.constrained_particles
+    grad = cs.gradients(x)
+    jac = _jacobian_on(cs, grad, c, n)
+    mu_cc = _block_matrix(mobility, x, c)
+    a = jac @ mu_cc @ jac.T
+    b = jac @ u0[c].reshape(-1)
+    try:
+        lam = np.linalg.solve(a, b)
+    except np.linalg.LinAlgError as exc:
+        raise ConstraintGeometryError(
+            f"direct method: A = ∇σ·μ·∇σ is singular ({exc}); the constraint set is "
+            "redundant or its geometry degenerate") from exc
+    fc = -scatter_to_particles(lam[:, None, None] * grad, cs.indices, n)
+    return u0 + mobility.apply(x, fc), 2 + len(c)

@@ -1,0 +1,403 @@
+"""HSHAKEIntegrator: overdamped Stokesian dynamics with HSHAKE constraints.
+
+The integrator is an :class:`openmm.CustomIntegrator` whose Python
+:meth:`~HSHAKEIntegrator.step` does the work: OpenMM computes the forces of
+the integration force groups, a mobility model turns them into velocities, an
+Euler or RK4 predictor advances the positions and a constraint solver (HSHAKE
+by default) corrects them.  It works with :class:`openmm.app.Simulation`
+unchanged: ``Simulation.step`` calls the Python method.
+"""
+
+from __future__ import annotations
+
+import copy
+import gc
+import math
+import weakref
+
+import numpy as np
+import openmm
+import openmm.unit as u
+
+from . import constraints as constraints_module
+from . import dynamics, hshake, mobility as mobility_module, units
+from .errors import HSHAKEError, UnsupportedForceError, WallPenetrationError
+from .results import RunningStatistics
+
+__all__ = ["HSHAKEIntegrator", "restore_integrator"]
+
+# Global variable that marks the integrator; its name is the explanation a
+# user sees when the Python class was lost (XML round trip).
+LOST_CLASS_MARKER = "HSHAKE_python_class_lost__call_openmm_hshake_restore_integrator"
+_POSITION_MIRROR = "hshake_positions"
+
+_MODEL_CODES = {"free_draining": 0, "rpy": 1, "rpy_wall": 2}
+_SCHEME_CODES = {name: k for k, name in enumerate(dynamics.SCHEMES)}
+_SOLVER_CODES = {name: k for k, name in enumerate(hshake.SOLVERS)}
+_PLATFORM_CODES = {None: 0, "reference": 1, "cpu": 2}
+
+# Forces whose effect an overdamped, non-Brownian integrator cannot honour.
+_REFUSED_FORCES = {
+    "CMMotionRemover": "it removes centre-of-mass velocity, which has no meaning in "
+                       "overdamped dynamics",
+    "AndersenThermostat": "thermostats act on velocities, which overdamped dynamics "
+                          "does not have",
+    "MonteCarloBarostat": "barostats rescale a periodic box; the mobility models are "
+                          "not periodic",
+    "MonteCarloAnisotropicBarostat": "barostats rescale a periodic box",
+    "MonteCarloMembraneBarostat": "barostats rescale a periodic box",
+    "MonteCarloFlexibleBarostat": "barostats rescale a periodic box",
+}
+
+
+def _mobility_from_code(code, radius, viscosity, wall_z, platform):
+    model = {v: k for k, v in _MODEL_CODES.items()}[int(code)]
+    cls = {"free_draining": mobility_module.FreeDraining, "rpy": mobility_module.RPY,
+           "rpy_wall": mobility_module.RPYWall}[model]
+    if cls is mobility_module.RPYWall:
+        return cls(radius, viscosity, wall_z=wall_z, platform=platform)
+    return cls(radius, viscosity, platform=platform)
+
+
+class HSHAKEIntegrator(openmm.CustomIntegrator):
+    """Overdamped (Stokesian) dynamics with holonomic constraints, Kutteh (2004).
+
+    Parameters
+    ----------
+    timestep : openmm.unit.Quantity or float
+        Time step δt; bare floats are ps.
+    mobility : MobilityModel
+        :class:`~openmm_hshake.mobility.FreeDraining`,
+        :class:`~openmm_hshake.mobility.RPY` or
+        :class:`~openmm_hshake.mobility.RPYWall`, built with the beads' radius
+        and the fluid viscosity (use Quantities, so that it is in MD units).
+    scheme : {"euler", "rk4"}
+        Predictor: Euler (Eq. 9) or classic RK4 (Eqs. 10–11).
+    solver : str
+        ``"hshake"`` (default), ``"shake_star"``, ``"coupled"``, ``"direct"``
+        or ``"direct_correction"``; see :mod:`openmm_hshake.hshake`.
+    tolerance : float
+        Relative constraint tolerance χ (|σ| < χ·d² for distances, χ·α for
+        angles; absolute χ rad for zero torsions).  Stored as OpenMM's
+        constraint tolerance.
+    max_iterations : int
+        Iteration limit of the constraint solver.
+    platform : {"reference", "cpu"} or None
+        Kernel platform of the constraint solver (the mobility has its own).
+
+    Notes
+    -----
+    * Constraints: distance constraints come from ``System.addConstraint``;
+      angle and torsion constraints from the carriers written by
+      :func:`openmm_hshake.constraints.add_angle_constraint` and
+      :func:`~openmm_hshake.constraints.add_torsion_constraint`.  Their force
+      groups are never evaluated.
+    * Precision: the integrator computes in float64 and keeps a float64 copy
+      of the positions in the per-DOF variable ``hshake_positions`` when the
+      Context's platform stores positions in single precision, so that
+      tolerances down to 1e-10 hold whatever platform computes the forces.
+    * Velocities are meaningless in overdamped dynamics: the kinetic-energy
+      expression is 0 and :meth:`computeSystemTemperature` returns 0 K.
+    * Mass-0 particles do not move, as in OpenMM.  They are left out of the
+      hydrodynamics entirely: they neither feel nor exert hydrodynamic forces
+      (use them for virtual markers, not for obstacles), and they may not take
+      part in constraints.
+    * The Context is found on the first step (the Python ``Context`` holds a
+      reference to its integrator); :meth:`bind` sets it explicitly.
+
+    Warnings
+    --------
+    The Python class is what integrates.  An XML round trip (or
+    ``context.getIntegrator()``) gives back a plain ``CustomIntegrator``; its
+    first step poisons the positions with NaN, so that its output can never be
+    mistaken for a trajectory.  Rebuild the real integrator with
+    :func:`restore_integrator`.
+    """
+
+    def __init__(self, timestep, mobility, scheme="euler", solver="hshake", tolerance=1e-6,
+                 max_iterations=1000, platform=None):
+        dt = float(units.to_md(timestep, units.TIME, "timestep"))
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"timestep must be positive and finite, got {timestep!r}")
+        if not isinstance(mobility, mobility_module.MobilityModel):
+            raise TypeError(f"mobility must be a MobilityModel, got {type(mobility).__name__}")
+        if scheme not in dynamics.SCHEMES:
+            raise ValueError(f"unknown scheme {scheme!r}; choose one of {dynamics.SCHEMES}")
+        if solver not in hshake.SOLVERS:
+            raise ValueError(f"unknown solver {solver!r}; choose one of {hshake.SOLVERS}")
+        if not (tolerance > 0):
+            raise ValueError(f"tolerance must be positive, got {tolerance!r}")
+        if platform not in _PLATFORM_CODES:
+            raise ValueError(f"unknown platform {platform!r}")
+        super().__init__(dt)
+        self.setConstraintTolerance(float(tolerance))
+        self.setKineticEnergyExpression("0")
+        self._mobility = mobility
+        self._scheme = scheme
+        self._solver = solver
+        self._max_iterations = int(max_iterations)
+        self._platform = platform
+        # Everything needed to rebuild the Python object from XML.
+        self.addGlobalVariable(LOST_CLASS_MARKER, 1e308)
+        self.addGlobalVariable("hshake_mobility_model", _MODEL_CODES[mobility.model])
+        self.addGlobalVariable("hshake_radius", mobility.radius.value_in_unit(units.LENGTH))
+        self.addGlobalVariable("hshake_viscosity",
+                               mobility.viscosity.value_in_unit(units.VISCOSITY))
+        wall = mobility.wall_z.value_in_unit(units.LENGTH) if mobility.has_wall else 0.0
+        self.addGlobalVariable("hshake_wall_z", wall)
+        self.addGlobalVariable("hshake_scheme", _SCHEME_CODES[scheme])
+        self.addGlobalVariable("hshake_solver", _SOLVER_CODES[solver])
+        self.addGlobalVariable("hshake_max_iterations", self._max_iterations)
+        self.addGlobalVariable("hshake_platform", _PLATFORM_CODES[platform])
+        self.addPerDofVariable(_POSITION_MIRROR, 0.0)
+        # Only a plain copy ever runs this: inf − inf poisons the positions.
+        m = LOST_CLASS_MARKER
+        self.addComputePerDof("x", f"x + {m}*{m} - {m}*{m}")
+        self._context_ref = None
+        self._scene = None
+        self.last_report = None
+        self.statistics = RunningStatistics()
+
+    # -- OpenMM-style accessors ------------------------------------------
+    @property
+    def mobility(self):
+        """The mobility model."""
+        return self._mobility
+
+    @property
+    def scheme(self):
+        return self._scheme
+
+    @property
+    def solver(self):
+        return self._solver
+
+    @property
+    def max_iterations(self):
+        return self._max_iterations
+
+    def computeSystemTemperature(self):
+        """0 K: overdamped, non-Brownian dynamics has no kinetic temperature."""
+        return 0.0 * u.kelvin
+
+    def reset_statistics(self):
+        """Reset the running averages of :attr:`statistics`."""
+        self.statistics.reset()
+
+    # -- copying and pickling ---------------------------------------------
+    def _init_args(self):
+        return dict(timestep=self.getStepSize(), mobility=self._mobility,
+                    scheme=self._scheme, solver=self._solver,
+                    tolerance=self.getConstraintTolerance(),
+                    max_iterations=self._max_iterations, platform=self._platform)
+
+    def __deepcopy__(self, memo):
+        args = self._init_args()
+        args["mobility"] = copy.deepcopy(self._mobility, memo)
+        new = type(self)(**args)
+        new.setIntegrationForceGroups(self.getIntegrationForceGroups())
+        return new
+
+    def __copy__(self):
+        return self.__deepcopy__({})
+
+    def __getstate__(self):
+        args = self._init_args()
+        args["timestep"] = args["timestep"].value_in_unit(u.picosecond)
+        return {"args": args, "groups": int(self.getIntegrationForceGroups())}
+
+    def __setstate__(self, state):
+        self.__init__(**state["args"])
+        self.setIntegrationForceGroups(state["groups"])
+
+    # -- binding ------------------------------------------------------------
+    def bind(self, context):
+        """Use ``context`` (the Context this integrator is bound to)."""
+        if getattr(context, "_integrator", None) is not self:
+            raise ValueError("this integrator is not the one bound to that Context")
+        self._context_ref = weakref.ref(context)
+        self._scene = None
+        return context
+
+    def _find_context(self):
+        context = self._context_ref() if self._context_ref is not None else None
+        if context is not None:
+            return context
+        # openmm.Context keeps a Python reference to its integrator in
+        # ``_integrator``; find the Context holding this one.
+        for holder in gc.get_referrers(self):
+            if isinstance(holder, openmm.Context) and \
+                    getattr(holder, "_integrator", None) is self:
+                return self.bind(holder)
+            if isinstance(holder, dict) and holder.get("_integrator") is self:
+                for owner in gc.get_referrers(holder):
+                    if isinstance(owner, openmm.Context) and owner.__dict__ is holder:
+                        return self.bind(owner)
+        raise RuntimeError("HSHAKEIntegrator is not bound to a Context; create a Context "
+                           "(or Simulation) with it first, or call integrator.bind(context)")
+
+    def _bind_scene(self, context):
+        system = context.getSystem()
+        for k in range(system.getNumForces()):
+            force = system.getForce(k)
+            name = type(force).__name__
+            if name in _REFUSED_FORCES:
+                raise UnsupportedForceError(
+                    f"force {k} ({name}) is not supported by HSHAKEIntegrator: "
+                    f"{_REFUSED_FORCES[name]}. Remove it from the System "
+                    f"(system.removeForce({k})).", force_index=k, force_name=name)
+        if system.usesPeriodicBoundaryConditions():
+            raise UnsupportedForceError(
+                "the System uses periodic boundary conditions, but the mobility models are "
+                "for unbounded fluid or a single wall; use non-periodic forces "
+                "(e.g. NoCutoff / CutoffNonPeriodic)")
+        n = system.getNumParticles()
+        masses = np.array([system.getParticleMass(i).value_in_unit(u.dalton) for i in range(n)])
+        mobile = np.flatnonzero(masses > 0)
+        cs = constraints_module.constraints_from_system(system)
+        carrier_groups = set(constraints_module.carrier_force_groups(system))
+        mask = self.getIntegrationForceGroups()
+        groups = {g for g in range(32) if (mask >> g) & 1} - carrier_groups
+        if len(cs):
+            involved = cs.constrained_particles
+            massless = np.setdiff1d(involved, mobile)
+            if len(massless):
+                raise UnsupportedForceError(
+                    f"particle(s) {massless[:10].tolist()} have mass 0 but take part in "
+                    "constraints; massless particles cannot be constrained")
+        if len(mobile) < n:
+            remap = -np.ones(n, dtype=np.int64)
+            remap[mobile] = np.arange(len(mobile))
+            cs = constraints_module.ConstraintSet(
+                [type(c)(*(int(remap[p]) for p in c.particles), c.target) for c in cs],
+                len(mobile))
+        mirror = context.getPlatform().getName() not in ("Reference", "CPU")
+        self._scene = {"n": n, "mobile": mobile, "all_mobile": len(mobile) == n,
+                       "constraints": cs, "groups": groups, "mirror": mirror,
+                       "last_written": None, "last_x": None}
+        return self._scene
+
+    # -- positions with full precision ------------------------------------
+    def _positions(self, context, state):
+        scene = self._scene
+        p = state.getPositions(asNumpy=True).value_in_unit(u.nanometer)
+        p = np.array(p, dtype=np.float64)
+        if not scene["mirror"]:
+            return p
+        if scene["last_written"] is not None and np.array_equal(p, scene["last_written"]):
+            return scene["last_x"].copy()
+        mirror = np.array([list(v) for v in self.getPerDofVariableByName(_POSITION_MIRROR)])
+        if mirror.shape == p.shape and np.allclose(mirror, p, rtol=1e-6, atol=1e-6):
+            return mirror  # restored from a checkpoint or State
+        return p  # the user set new positions
+
+    def _write_positions(self, context, x):
+        scene = self._scene
+        context.setPositions(x)
+        if scene["mirror"]:
+            self.setPerDofVariableByName(_POSITION_MIRROR, [openmm.Vec3(*r) for r in x])
+            scene["last_written"] = np.array(
+                context.getState(getPositions=True).getPositions(asNumpy=True)
+                .value_in_unit(u.nanometer))
+            scene["last_x"] = x.copy()
+
+    def _forces(self, context):
+        state = context.getState(getForces=True, groups=self._scene["groups"])
+        return np.array(state.getForces(asNumpy=True).value_in_unit(units.FORCE))
+
+    # -- the step -----------------------------------------------------------
+    def step(self, steps=1):
+        """Advance the bound Context by ``steps`` time steps.
+
+        Raises
+        ------
+        HSHAKEError
+            (ConvergenceError, NonFiniteForceError, WallPenetrationError,
+            ConstraintGeometryError, ...) on a failed step; the Context is left
+            at the last good state (positions, time and step count).
+        """
+        context = self._find_context()
+        if self._scene is None:
+            self._bind_scene(context)
+        for _ in range(int(steps)):
+            self._one_step(context)
+
+    def _one_step(self, context):
+        scene = self._scene
+        state = context.getState(getPositions=True, getForces=True, groups=scene["groups"])
+        x_all = self._positions(context, state)
+        f_all = np.array(state.getForces(asNumpy=True).value_in_unit(units.FORCE))
+        mobile = scene["mobile"]
+        dt = self.getStepSize().value_in_unit(u.picosecond)
+
+        if scene["all_mobile"]:
+            def force_fn(x):
+                context.setPositions(x)
+                return self._forces(context)
+            x0, f0 = x_all, f_all
+        else:
+            def force_fn(x):
+                full = x_all.copy()
+                full[mobile] = x
+                context.setPositions(full)
+                return self._forces(context)[mobile]
+            x0, f0 = x_all[mobile], f_all[mobile]
+        try:
+            x1, report = dynamics.step(
+                x0, force_fn, self._mobility, scene["constraints"], dt, scheme=self._scheme,
+                solver=self._solver, tolerance=self.getConstraintTolerance(),
+                max_iterations=self._max_iterations, platform=self._platform, forces0=f0)
+            if self._mobility.has_wall:
+                self._check_wall(x1)
+        except HSHAKEError:
+            if self._scheme != "euler":
+                context.setPositions(x_all)
+            raise
+        if scene["all_mobile"]:
+            new = x1
+        else:
+            new = x_all.copy()
+            new[mobile] = x1
+        self._write_positions(context, new)
+        context.setTime(context.getState().getTime() + self.getStepSize())
+        context.setStepCount(context.getStepCount() + 1)
+        self.last_report = report
+        self.statistics.add(report)
+
+    def _check_wall(self, x):
+        z = x[:, 2] - self._mobility.wall_z.value_in_unit(units.LENGTH)
+        if (z < 0).any():
+            idx = np.flatnonzero(z < 0)
+            k = int(idx[np.argmin(z[idx])])
+            raise WallPenetrationError(
+                f"the step would put bead {k} {-z[k]:.6g} nm below the wall; reduce the time "
+                "step or add a repulsive wall force", idx, float(z[k]))
+
+
+def restore_integrator(integrator):
+    """Rebuild an :class:`HSHAKEIntegrator` from a plain ``CustomIntegrator``.
+
+    An XML round trip (``XmlSerializer``) or ``context.getIntegrator()``
+    returns OpenMM's base class, which has lost the Python ``step``.  The
+    parameters were stored as global variables and are read back here.  The
+    returned integrator is new: create a new Context with it.
+    """
+    if isinstance(integrator, HSHAKEIntegrator):
+        return integrator
+    names = {integrator.getGlobalVariableName(k): integrator.getGlobalVariable(k)
+             for k in range(integrator.getNumGlobalVariables())}
+    if LOST_CLASS_MARKER not in names:
+        raise ValueError("this integrator was not created by HSHAKEIntegrator")
+    platforms = {v: k for k, v in _PLATFORM_CODES.items()}
+    platform = platforms[int(names["hshake_platform"])]
+    mobility = _mobility_from_code(names["hshake_mobility_model"], names["hshake_radius"],
+                                   names["hshake_viscosity"], names["hshake_wall_z"],
+                                   None)
+    new = HSHAKEIntegrator(integrator.getStepSize(), mobility,
+                           scheme=dynamics.SCHEMES[int(names["hshake_scheme"])],
+                           solver=hshake.SOLVERS[int(names["hshake_solver"])],
+                           tolerance=integrator.getConstraintTolerance(),
+                           max_iterations=int(names["hshake_max_iterations"]),
+                           platform=platform)
+    new.setIntegrationForceGroups(integrator.getIntegrationForceGroups())
+    return new

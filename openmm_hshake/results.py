@@ -1,0 +1,165 @@
+"""Result objects for constraint solves and integration steps.
+
+Field names follow :class:`scipy.optimize.OptimizeResult` where a counterpart
+exists (``success``, ``status``, ``message``, ``nit``), with
+``n_mobility_products`` in the role of ``nfev``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+__all__ = ["ConstraintSolveResult", "StepReport", "RunningStatistics"]
+
+# status -> message, as scipy's solvers keep them
+_STATUS_MESSAGES = {
+    0: "converged: every constraint is within tolerance",
+    1: "maximum number of iterations reached",
+    2: "singular constraint geometry",
+    3: "non-finite positions during the solve",
+    4: "no constraints: nothing to solve",
+}
+
+
+class _Printable:
+    def __repr__(self):
+        parts = []
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray):
+                value = f"array(shape={value.shape})"
+            parts.append(f"{f.name:>22}: {value!r}")
+        return f"{type(self).__name__}(\n" + "\n".join(parts) + "\n)"
+
+
+@dataclass(frozen=True, repr=False)
+class ConstraintSolveResult(_Printable):
+    """Diagnostics of one constraint solve.
+
+    Attributes
+    ----------
+    success : bool
+        Whether every constraint ended within tolerance.
+    status : int
+        0 converged, 1 iteration limit, 2 singular geometry, 3 non-finite,
+        4 nothing to solve.
+    message : str
+    solver : str
+        ``"hshake"``, ``"shake_star"``, ``"coupled"``, ``"direct"`` or
+        ``"direct_correction"``.
+    nit : int
+        Iterations (for HSHAKE: stage I + stage II cycles).
+    residual : float
+        Largest relative violation |σ_k| / scale_k at the end.
+    worst_constraint : int
+        Index of the constraint holding ``residual`` (-1 if none).
+    worst_particles : tuple of int
+        Its particles.
+    n_mobility_products : int
+        Matrix-free mobility products used (one per stage II, one for the
+        second part; the coupled solver counts one per column of μG).
+    n_block_evaluations : int
+        Evaluations of local 3×3 mobility blocks (at most one per solve).
+    multipliers : ndarray
+        The accumulated undetermined parameters γ_k (Eq. 31).
+    """
+
+    success: bool
+    status: int
+    message: str
+    solver: str
+    nit: int
+    residual: float
+    worst_constraint: int
+    worst_particles: tuple = ()
+    n_mobility_products: int = 0
+    n_block_evaluations: int = 0
+    multipliers: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @classmethod
+    def make(cls, status, **kw):
+        return cls(success=(status in (0, 4)), status=status,
+                   message=_STATUS_MESSAGES[status], **kw)
+
+
+@dataclass(frozen=True, repr=False)
+class StepReport(_Printable):
+    """Diagnostics of one integration step.
+
+    Attributes
+    ----------
+    scheme : str
+        ``"euler"`` or ``"rk4"``.
+    solve : ConstraintSolveResult
+        The constraint correction at the end of the step.
+    n_force_evaluations : int
+        Force evaluations (1 for Euler, 4 for RK4).
+    n_mobility_products : int
+        Mobility products of predictor and correction together.
+    wall_time : float
+        Seconds spent in the step.
+    """
+
+    scheme: str
+    solve: ConstraintSolveResult
+    n_force_evaluations: int
+    n_mobility_products: int
+    wall_time: float
+
+    @property
+    def nit(self):
+        return self.solve.nit
+
+    @property
+    def residual(self):
+        return self.solve.residual
+
+
+class RunningStatistics:
+    """Running averages over steps, like the paper's Tables II and III."""
+
+    def __init__(self):
+        self.reset()
+
+    def reset(self):
+        self.n_steps = 0
+        self.total_iterations = 0
+        self.max_iterations = 0
+        self.total_mobility_products = 0
+        self.total_force_evaluations = 0
+        self.max_residual = 0.0
+        self.total_wall_time = 0.0
+
+    def add(self, report):
+        self.n_steps += 1
+        self.total_iterations += report.solve.nit
+        self.max_iterations = max(self.max_iterations, report.solve.nit)
+        self.total_mobility_products += report.n_mobility_products
+        self.total_force_evaluations += report.n_force_evaluations
+        self.max_residual = max(self.max_residual, report.solve.residual)
+        self.total_wall_time += report.wall_time
+
+    @property
+    def mean_iterations(self):
+        """Mean constraint iterations per step."""
+        return self.total_iterations / self.n_steps if self.n_steps else 0.0
+
+    @property
+    def mean_mobility_products(self):
+        return self.total_mobility_products / self.n_steps if self.n_steps else 0.0
+
+    def as_dict(self):
+        return {
+            "n_steps": self.n_steps,
+            "mean_iterations": self.mean_iterations,
+            "max_iterations": self.max_iterations,
+            "mean_mobility_products": self.mean_mobility_products,
+            "total_force_evaluations": self.total_force_evaluations,
+            "max_residual": self.max_residual,
+            "total_wall_time": self.total_wall_time,
+        }
+
+    def __repr__(self):
+        return f"RunningStatistics({self.as_dict()})"

@@ -1,0 +1,156 @@
+"""The solver family: SHAKE limit, constraint satisfaction, failures."""
+
+import numpy as np
+import pytest
+
+from openmm_hshake import dynamics, hshake
+from openmm_hshake.constraints import (AngleConstraint, ConstraintSet, DistanceConstraint,
+                                       TorsionConstraint)
+from openmm_hshake.errors import ConvergenceError, NonFiniteForceError
+from openmm_hshake.mobility import RPY, FreeDraining, RPYWall
+
+A, ETA, D = 1.0, 1.0, 2.0
+
+
+def random_chain(rng, n, bond=1.2 * D, height=None):
+    x = [np.zeros(3)]
+    while len(x) < n:
+        step = rng.normal(size=3)
+        cand = x[-1] + bond * step / np.linalg.norm(step)
+        if all(np.linalg.norm(cand - y) > 1.05 * D for y in x[:-1]):
+            x.append(cand)
+    x = np.array(x)
+    if height is not None:
+        x[:, 2] += height - x[:, 2].min()
+    return x
+
+
+def textbook_shake(x_old, x_pred, pairs, d, tol, max_iter=10000):
+    """Ryckaert–Ciccotti–Berendsen SHAKE for equal masses, written independently."""
+    x = x_pred.copy()
+    for _ in range(max_iter):
+        done = True
+        for (i, j) in pairs:
+            rij = x[i] - x[j]
+            diff = rij @ rij - d * d
+            if abs(diff) >= tol * d * d:
+                done = False
+                rij0 = x_old[i] - x_old[j]
+                g = diff / (2.0 * 2.0 * (rij @ rij0))
+                x[i] -= g * rij0
+                x[j] += g * rij0
+        if done:
+            return x
+    raise RuntimeError("textbook SHAKE did not converge")
+
+
+def test_free_draining_hshake_is_plain_shake(rng, platform):
+    n = 12
+    x0 = random_chain(rng, n)
+    pairs = [(i, i + 1) for i in range(n - 1)]
+    cs = ConstraintSet([DistanceConstraint(i, j, 1.2 * D) for i, j in pairs])
+    mobility = FreeDraining(A, ETA, platform=platform)
+    forces = rng.normal(size=x0.shape) * 3.0
+    dt = 0.5
+    x_pred = x0 + dt * mobility.apply(x0, forces)
+    x, result = hshake.solve(x_pred, x0, cs, mobility, dt, tolerance=1e-12)
+    expected = textbook_shake(x0, x_pred, pairs, 1.2 * D, 1e-12)
+    assert result.success and result.n_mobility_products == 0
+    np.testing.assert_allclose(x, expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("solver", ["hshake", "shake_star", "coupled", "direct_correction"])
+def test_constraints_hold_over_1000_steps(solver, rng):
+    n = 6
+    x = random_chain(rng, n, height=A + 0.5 * D)
+    cons = [DistanceConstraint(i, i + 1, 1.2 * D) for i in range(n - 1)]
+    u = x[1] - x[2]
+    v = x[3] - x[2]
+    cons.append(AngleConstraint(1, 2, 3, float(np.arccos(u @ v / np.linalg.norm(u)
+                                                            / np.linalg.norm(v)))))
+    cs = ConstraintSet(cons)
+    mobility = RPYWall(A, ETA)
+    force = np.zeros_like(x)
+    force[:, 0] = 1.0
+    force[:, 2] = 0.2  # lift, keeps the chain off the wall
+    dt = 0.05 / mobility.stokes_mobility
+    tol = 1e-8
+    worst = 0.0
+    for _ in range(1000):
+        x, report = dynamics.step(x, lambda y: force, mobility, cs, dt, solver=solver,
+                                  tolerance=tol)
+        worst = max(worst, cs.residuals(x).max())
+    assert worst < tol
+
+
+def test_plain_direct_method_drifts(rng):
+    n = 6
+    x = random_chain(rng, n)
+    cs = ConstraintSet([DistanceConstraint(i, i + 1, 1.2 * D) for i in range(n - 1)])
+    mobility = RPY(A, ETA)
+    force = rng.normal(size=x.shape)
+    dt = 0.05 / mobility.stokes_mobility
+    for _ in range(200):
+        x, report = dynamics.step(x, lambda y: force, mobility, cs, dt, solver="direct")
+    # velocity-level constraints only: the bond lengths drift
+    assert cs.residuals(x).max() > 1e-4
+
+
+def test_hshake_interactions_matter(rng):
+    """With HI the second part moves unconstrained particles; SHAKE* leaves them."""
+    x = np.vstack([random_chain(rng, 4), [[10.0, 0.0, 0.0]]])
+    cs = ConstraintSet([DistanceConstraint(i, i + 1, 1.2 * D) for i in range(3)])
+    mobility = RPY(A, ETA)
+    f = rng.normal(size=x.shape)
+    dt = 0.2 / mobility.stokes_mobility
+    x_pred = x + dt * mobility.apply(x, f)
+    xh, rh = hshake.solve(x_pred, x, cs, mobility, dt, solver="hshake", tolerance=1e-12)
+    xs, rs = hshake.solve(x_pred, x, cs, mobility, dt, solver="shake_star", tolerance=1e-12)
+    np.testing.assert_array_equal(xs[4], x_pred[4])
+    assert np.linalg.norm(xh[4] - x_pred[4]) > 1e-6
+    # Eq. 12 holds for every particle: r = r' + Σ_k Γ_k g_ik
+    corr = hshake.LocalCorrection(x, cs, mobility, dt)
+    np.testing.assert_allclose(xh, x_pred + corr.full_displacement(rh.multipliers),
+                               rtol=0, atol=1e-10)
+
+
+def test_convergence_error_leaves_input_untouched(rng):
+    x0 = random_chain(rng, 10)
+    cs = ConstraintSet([DistanceConstraint(i, i + 1, 1.2 * D) for i in range(9)])
+    mobility = RPY(A, ETA)
+    dt = 5.0 / mobility.stokes_mobility
+    x_pred = x0 + dt * mobility.apply(x0, rng.normal(size=x0.shape))
+    before = x_pred.copy()
+    with pytest.raises(ConvergenceError, match=r"constraint \d+") as info:
+        hshake.solve(x_pred, x0, cs, mobility, dt, tolerance=1e-12, max_iterations=2)
+    np.testing.assert_array_equal(x_pred, before)
+    err = info.value
+    assert err.result.nit == 2 and not err.result.success
+    assert err.residual > 1e-12 and err.constraint_index == err.result.worst_constraint
+
+
+def test_nan_force_raises(rng):
+    x0 = random_chain(rng, 4)
+    cs = ConstraintSet([DistanceConstraint(i, i + 1, 1.2 * D) for i in range(3)])
+    f = np.zeros_like(x0)
+    f[2, 1] = np.nan
+    with pytest.raises(NonFiniteForceError, match=r"\[2\]"):
+        dynamics.step(x0, lambda y: f, RPY(A, ETA), cs, 1.0)
+
+
+def test_result_fields(rng):
+    x0 = random_chain(rng, 5)
+    cons = [DistanceConstraint(i, i + 1, 1.2 * D) for i in range(4)]
+    tau = ConstraintSet([TorsionConstraint(0, 1, 2, 3, 0.0)]).values(x0)[0]
+    cons.append(TorsionConstraint(0, 1, 2, 3, tau))
+    cs = ConstraintSet(cons)
+    mobility = RPY(A, ETA)
+    x, report = dynamics.step(x0, lambda y: np.ones_like(y), mobility, cs,
+                              0.1 / mobility.stokes_mobility, scheme="rk4")
+    r = report.solve
+    for name in ("success", "status", "message", "nit", "residual", "worst_constraint",
+                 "worst_particles", "n_mobility_products", "multipliers"):
+        assert hasattr(r, name)
+    assert r.success and r.nit >= 1 and report.n_force_evaluations == 4
+    assert r.n_mobility_products <= r.nit  # one stage II product per iteration at most
+    assert report.n_mobility_products == 4 + r.n_mobility_products
