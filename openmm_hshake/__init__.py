@@ -7,11 +7,25 @@ algorithm of Kutteh (Phys. Rev. E 69, 011406, 2004) enforces the constraints
 in the mobility metric.
 """
 
-from . import errors, mobility, units
+from . import (analysis, builders, constraints, dynamics, errors, hshake, mobility, results,
+               scenes, units)
+from .constraints import (AngleConstraint, ConstraintSet, DistanceConstraint,
+                          TorsionConstraint, add_angle_constraint, add_torsion_constraint)
 from .errors import *  # noqa: F401,F403
+from .integrator import HSHAKEIntegrator, restore_integrator
 from .mobility import RPY, FreeDraining, RPYWall
+from .reporters import HSHAKEReporter
+from .results import ConstraintSolveResult, StepReport
 
 __version__ = "0.1.0"
 
-__all__ = ["FreeDraining", "RPY", "RPYWall", "errors", "mobility", "units", "__version__"]
+__all__ = [
+    "HSHAKEIntegrator", "restore_integrator", "HSHAKEReporter",
+    "FreeDraining", "RPY", "RPYWall",
+    "DistanceConstraint", "AngleConstraint", "TorsionConstraint", "ConstraintSet",
+    "add_angle_constraint", "add_torsion_constraint",
+    "ConstraintSolveResult", "StepReport",
+    "analysis", "builders", "constraints", "dynamics", "errors", "hshake", "mobility",
+    "results", "scenes", "units", "__version__",
+]
 __all__ += errors.__all__

@@ -71,28 +71,24 @@ def mobility_apply(x, a, eta, model, forces, torques=None):
         return u, pwt * np.asarray(torques, dtype=np.float64).reshape(n, 3)
     pos, b = _k.prepare(x, a, code)
     damped = code == 2
-    if torques is None:
-        d = np.empty((6, n))
-        d[:3] = pos
-        d[3:] = f.T
-        if damped:
-            d[3:] *= b
-        with _threads_for(n * n // 2) as nchunk:
-            acc = np.zeros((nchunk, 3, n))
-            _k.apply_uf(d, damped, acc)
-        acc = acc.sum(axis=0)
-        scale = puf * b if damped else puf
-        return np.ascontiguousarray((acc * scale).T), None
-    t = np.asarray(torques, dtype=np.float64).reshape(n, 3)
-    # fresh (3, n) copies: the inputs are never modified
-    ft = np.ascontiguousarray(f.T * b if damped else f.T)
-    tt = np.ascontiguousarray(t.T * b if damped else t.T)
-    with _threads_for(4 * n * n) as nchunk:
+    rot = torques is not None
+    d = np.empty((9, n))
+    d[:3] = pos
+    d[3:6] = f.T
+    if rot:
+        d[6:] = np.asarray(torques, dtype=np.float64).reshape(n, 3).T
+    else:
+        d[6:] = 0.0
+    if damped:
+        d[3:] *= b
+    with _threads_for(n * n * (4 if rot else 1) // 2) as nchunk:
         acc = np.zeros((nchunk, 6, n))
-        _k.apply_grand(pos, ft, tt, damped, puf, pwf, pwt, acc)
+        _k.apply_pairs(d, damped, rot, puf, pwf, pwt, acc)
     out = acc.sum(axis=0)
     if damped:
         out *= b
+    if not rot:
+        return np.ascontiguousarray(puf * out[:3].T), None
     return np.ascontiguousarray(out[:3].T), np.ascontiguousarray(out[3:].T)
 
 

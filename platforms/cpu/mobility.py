@@ -1,26 +1,37 @@
 """Numba kernels of the ``cpu`` platform: RPY, Rotne–Prager–Blake, free draining.
 
 The formulas are those of :mod:`openmm_hshake.platforms.reference.mobility`
-(see its docstring for the literature); this module only reorganises the
-arithmetic for speed.  Conventions used throughout:
+(see its docstring and ``shared/reference/mobility.md``); this module only
+reorganises the arithmetic for speed.  Conventions used throughout:
 
 * Lengths are made dimensionless with the bead radius ``a`` once, per bead,
-  before any pair loop: ``px, py`` are x/a, y/a and ``h`` is the height in
-  units of a (for the wall model the shifted height max(z, a)/a).
+  before any pair loop (:func:`prepare`): x/a, y/a and the height h in units
+  of a (for the wall model the shifted height max(z, a)/a).
 * Blocks are computed dimensionless and multiplied by their prefactor
   afterwards: 1/(6πηa) for UF, 1/(8πηa²) for WF and UT, 1/(8πηa³) for WT.
 * The wall damping M = B·M̃(z_eff)·B is applied by scaling the forces (and
   torques) by b_j before the pair sum and the result by b_i after it.
 
-The torque-free product ``U = M_UF·F`` is the hot path (Brownian dynamics and
-HSHAKE call it every step).  It uses the pair symmetry M_ji = M_ij^T (true of
-the free RPY block and of the whole wall block), so each unordered pair is
-evaluated once.  Work is split into ``nchunk`` fixed chunks of balanced row
-pairs (rows t and n-1-t together cost n-1 pair evaluations), each chunk
-accumulating into its own output rows, which are summed at the end; there
-are no write races and the result does not depend on thread timing.  The
-inner loop over j is branch-free (the rare overlap r < 2a is a select) and
-reads two contiguous 2-D arrays, so LLVM vectorises it.
+Kernels
+-------
+:func:`apply_pairs` is the one parallel (``prange``) kernel: the matrix-free
+products, torque-free (the hot path of Brownian dynamics and HSHAKE) or with
+torques.  Both use the pair symmetry of the mobility, M_ji = M_ij^T (true of
+the free RPY blocks, of the whole wall block and of the 6n×6n grand matrix),
+so each unordered pair is evaluated once and added to both beads.  The work
+is split into a fixed number of chunks of balanced row pairs, each chunk
+accumulating into its own output buffer; the buffers are summed afterwards,
+so there are no write races and the result does not depend on thread timing.
+Memory is O(n · chunks).
+
+The torque-free rows (:func:`_row_rpy`, :func:`_row_wall`) are written for
+the LLVM loop vectoriser: the inner loop over j reads contiguous slices of
+one (9, n) array, carries no branch (the rare overlap r < 2a is a select
+between two finite values), and uses one division per pair.
+
+:func:`matrix` and :func:`pair_blocks` are serial loops over the generic 3×3
+block formulas (:func:`_uf_block`, :func:`_rot_blocks`), which follow the
+reference arithmetic closely.
 """
 
 from __future__ import annotations
@@ -30,10 +41,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["MODEL_CODES", "prepare", "apply_uf", "apply_grand", "matrix", "pair_blocks"]
+__all__ = ["MODEL_CODES", "prepare", "apply_pairs", "matrix", "pair_blocks"]
 
 MODEL_CODES = {"free_draining": 0, "rpy": 1, "rpy_wall": 2}
-_FREE_DRAINING, _RPY, _WALL = 0, 1, 2
+_FREE_DRAINING, _WALL = 0, 2
 
 # fastmath without nnan/ninf/afn: reassociation lets the j-reductions
 # vectorise; IEEE semantics of inf/nan and exact sqrt/div are kept.
@@ -302,7 +313,7 @@ def pair_blocks(pos, b, model, puf, ii, jj):
 
 
 # ---------------------------------------------------------------------------
-# Matrix-free torque-free product U = M_UF · F  (the hot path)
+# Rows of the torque-free product U = M_UF · F  (the hot path)
 # ---------------------------------------------------------------------------
 @njit(fastmath=_FAST, **_JIT)
 def _row_rpy(i, d, acc):
@@ -310,9 +321,10 @@ def _row_rpy(i, d, acc):
 
     ``d`` rows: x, y, h (units of a), Fx, Fy, Fz.  Free blocks are symmetric
     and even in r, so M_ji F_i = M_ij F_i.  The rows are sliced from j = i+1
-    so the loop index starts at 0 (no negative-index wraparound, contiguous
-    loads), and the overlap case is a 0/1 weight, not a branch: both forms
-    are finite, so w·far + (1-w)·near is exactly one of them.
+    so that the loop index starts at 0 (no negative-index wraparound checks,
+    unit-stride loads).  Both the far (r ≥ 2a) and the overlap forms are
+    computed and one is selected, without a branch; 1/s is taken of
+    max(s, 1e-300) so that coincident beads (r r^T = 0) stay finite.
     """
     n = d.shape[1]
     xi = d[0, i]
@@ -368,12 +380,15 @@ def _row_rpy(i, d, acc):
 def _row_wall(i, d, acc):
     """Free RPY + Swan–Brady wall, pairs (i, j > i), as :func:`_row_rpy`.
 
-    With R = (dx, dy, h_i + h_j) the image vector, R1 = 1/|R| and
-    e_z = R_z R1, the identities ĥ e_z = h_j R1 and (1 - ĥ) e_z = h_i R1
-    remove the division by R_z from the Swan–Brady coefficients.  The wall
-    block is applied as A F + R (B' R·F + C' F_z) + ẑ (D' R·F + E F_z) with
-    B' = B R1², C' = C R1, D' = D R1, and its transpose for U_j.  One
-    division serves both 1/s and 1/|R|.  The self term is not included.
+    R = (dx, dy, h_i + h_j) is the image vector and u = 1/|R|.  With
+    e_z = R_z u, the identities ĥ e_z = h_j u and (1 - ĥ) e_z = h_i u remove
+    the division by R_z, and the Swan–Brady coefficients become polynomials
+    in u², q = e_z² and H = h_i h_j.  The wall block
+    A I + B ee^T + C e ẑ^T + D ẑ e^T + E ẑẑ^T is applied to unnormalised
+    vectors, A F + R (B u² R·F + C u F_z) + ẑ (D u R·F + E F_z) (the
+    variables ``B``, ``C``, ``D`` below include those powers of u), and its
+    transpose (C and D swapped) gives the contribution to bead j.  One
+    division serves both 1/s and u.  The self term is added by the caller.
     """
     n = d.shape[1]
     xi = d[0, i]
@@ -404,9 +419,9 @@ def _row_wall(i, d, acc):
         s = math.sqrt(rho2 + dz * dz)
         rn = math.sqrt(rho2 + rz * rz)
         ss = max(s, _TINY)
-        q = 1.0 / (ss * rn)
-        inv_s = q * rn
-        r1 = q * ss
+        rec = 1.0 / (ss * rn)
+        inv_s = rec * rn
+        r1 = rec * ss
         # free RPY, far or overlapping
         inv_f = min(inv_s, 0.5)
         inv_f2 = inv_f * inv_f
@@ -417,22 +432,20 @@ def _row_wall(i, d, acc):
         far = s >= 2.0
         f = f_far if far else f_near
         g = g_far if far else g_near
-        # wall (Swan–Brady C2)
-        r2 = r1 * r1
-        r3 = r2 * r1
-        r5 = r3 * r2
-        ez = rz * r1
-        ez2 = ez * ez
-        hh = hi * hj * r3
-        t3 = (1.0 - 5.0 * ez2) * r3
-        A = -0.25 * (3.0 * r1 + 6.0 * hh + 2.0 * (1.0 - 3.0 * ez2) * r3
-                     - 2.0 * (1.0 - 5.0 * ez2) * r5)
-        B = -0.25 * (3.0 * r1 - 18.0 * hh - 6.0 * t3 + 10.0 * (1.0 - 7.0 * ez2) * r5) * r2
-        hr2 = 3.0 * hj * r2
-        C = 0.5 * (hr2 - 18.0 * ez * hh
-                   + ez * (10.0 * (2.0 - 7.0 * ez2) * r5 - 6.0 * t3)) * r1
-        D = 0.5 * (hr2 - 10.0 * ez * r5) * r1
-        E = -(3.0 * (hj * hj + ez2) * r3 + (2.0 - 15.0 * ez2) * r5)
+        # wall (Swan–Brady C2): r1 = u = 1/|R|, q = e_z², H = h_i h_j
+        u2 = r1 * r1
+        u3 = u2 * r1
+        q = rz * rz * u2
+        qu2 = q * u2
+        H = hi * hj
+        K = -18.0 * H - 6.0 + 30.0 * q - 70.0 * qu2
+        A = -0.25 * r1 * (3.0 + u2 * (6.0 * H + 2.0 - 6.0 * q - 2.0 * u2 + 10.0 * qu2))
+        B = -0.25 * u3 * (3.0 + u2 * (K + 10.0 * u2))
+        h3 = 3.0 * hj
+        zu2 = rz * u2
+        C = 0.5 * u3 * (h3 + zu2 * (K + 20.0 * u2))
+        D = 0.5 * u3 * (h3 - 10.0 * zu2 * u2)
+        E = -u3 * (3.0 * (hj * hj + q) + (2.0 - 15.0 * q) * u2)
         fa = f + A
         # U_i += M_ij F_j
         fxj = gx[j]
@@ -460,60 +473,29 @@ def _row_wall(i, d, acc):
     acc[2, i] += sz
 
 
-@njit(parallel=_PARALLEL, **_JIT)
-def apply_uf(d, wall, acc):
-    """acc[c] += Σ_j M̃_ij F̃_j over the rows of chunk c; dimensionless.
-
-    ``d`` is (6, n): x, y, h in units of a and the forces (already damped,
-    b_j F_j, for the wall).  ``acc`` is a zeroed (nchunk, 3, n) array of
-    partial sums, one per chunk; the caller adds them up and multiplies by
-    b_i/(6πηa).  Chunk c takes the row pairs (t, n-1-t) for t in its share of
-    0 … ⌈n/2⌉-1, each pair of rows costing n-1 pair evaluations.
-    """
-    n = d.shape[1]
-    nchunk = acc.shape[0]
-    ntask = (n + 1) // 2
-    for c in prange(nchunk):
-        a = acc[c]
-        o = np.empty((3, 3))
-        for t in range(c * ntask // nchunk, (c + 1) * ntask // nchunk):
-            i = t
-            for _ in range(2 if n - 1 - t != t else 1):
-                if wall:
-                    _row_wall(i, d, a)
-                    # self block, from the generic formula: diagonal
-                    _uf_block(o, 0.0, 0.0, d[2, i], d[2, i], wall)
-                    a[0, i] += o[0, 0] * d[3, i]
-                    a[1, i] += o[1, 1] * d[4, i]
-                    a[2, i] += o[2, 2] * d[5, i]
-                else:
-                    _row_rpy(i, d, a)
-                i = n - 1 - t
-
-
 # ---------------------------------------------------------------------------
-# Matrix-free grand product (forces and torques)
+# The parallel driver (both products) and the grand-product rows
 # ---------------------------------------------------------------------------
 @njit(**_JIT)
-def _row_grand(i, pos, f, tq, wall, puf, pwf, pwt, blk, acc):
+def _row_grand(i, d, wall, puf, pwf, pwt, blk, acc):
     """Pairs (i, j ≥ i) of the 6n×6n product; acc rows: U (0..2), W (3..5).
 
-    The grand matrix is symmetric, G_ji = G_ij^T, so pair (i, j) adds
-    UF F_j + UT T_j and WF F_j + WT T_j to bead i, and
-    UF^T F_i + WF^T T_i and UT^T F_i + WT^T T_i to bead j.
+    ``d`` rows: x, y, h, F, T.  The grand matrix is symmetric,
+    G_ji = G_ij^T, so pair (i, j) adds UF F_j + UT T_j and WF F_j + WT T_j
+    to bead i, and UF^T F_i + WF^T T_i and UT^T F_i + WT^T T_i to bead j.
     """
-    n = pos.shape[1]
+    n = d.shape[1]
     for j in range(i, n):
-        rx = pos[0, i] - pos[0, j]
-        ry = pos[1, i] - pos[1, j]
-        _uf_block(blk[0], rx, ry, pos[2, i], pos[2, j], wall)
-        _rot_blocks(blk, rx, ry, pos[2, i], pos[2, j], wall)
+        rx = d[0, i] - d[0, j]
+        ry = d[1, i] - d[1, j]
+        _uf_block(blk[0], rx, ry, d[2, i], d[2, j], wall)
+        _rot_blocks(blk, rx, ry, d[2, i], d[2, j], wall)
         for p in range(3):
             ui = 0.0
             wi = 0.0
             for q in range(3):
-                ui += puf * blk[0, p, q] * f[q, j] + pwf * blk[3, p, q] * tq[q, j]
-                wi += pwf * blk[1, p, q] * f[q, j] + pwt * blk[2, p, q] * tq[q, j]
+                ui += puf * blk[0, p, q] * d[3 + q, j] + pwf * blk[3, p, q] * d[6 + q, j]
+                wi += pwf * blk[1, p, q] * d[3 + q, j] + pwt * blk[2, p, q] * d[6 + q, j]
             acc[p, i] += ui
             acc[3 + p, i] += wi
         if j == i:
@@ -522,27 +504,48 @@ def _row_grand(i, pos, f, tq, wall, puf, pwf, pwt, blk, acc):
             uj = 0.0
             wj = 0.0
             for q in range(3):
-                uj += puf * blk[0, q, p] * f[q, i] + pwf * blk[1, q, p] * tq[q, i]
-                wj += pwf * blk[3, q, p] * f[q, i] + pwt * blk[2, q, p] * tq[q, i]
+                uj += puf * blk[0, q, p] * d[3 + q, i] + pwf * blk[1, q, p] * d[6 + q, i]
+                wj += pwf * blk[3, q, p] * d[3 + q, i] + pwt * blk[2, q, p] * d[6 + q, i]
             acc[p, j] += uj
             acc[3 + p, j] += wj
 
 
 @njit(parallel=_PARALLEL, **_JIT)
-def apply_grand(pos, f, tq, wall, puf, pwf, pwt, acc):
-    """acc[c] += (U; W) partial sums of G (F; T) for the rows of chunk c.
+def apply_pairs(d, wall, rot, puf, pwf, pwt, acc):
+    """acc[c] += partial pair sums of the rows of chunk c (parallel over c).
 
-    ``f`` and ``tq`` are (3, n), already multiplied by b for the wall; ``acc``
-    is a zeroed (nchunk, 6, n) array.  Prefactors are applied here, the
-    output damping b_i by the caller.  Same row split as :func:`apply_uf`.
+    ``d`` is (9, n): x, y, h in units of a, then the forces and the torques,
+    already multiplied by b for the wall.  ``acc`` is a zeroed
+    (nchunk, 6, n) array; the caller adds the chunks up and multiplies by b_i.
+
+    ``rot=False``: torque-free product, rows 0..2 of acc get
+    Σ_j M̃_ij F̃_j, dimensionless (the caller multiplies by 1/(6πηa)); the
+    torques are not read.  ``rot=True``: the grand product, rows 0..2 get U
+    and rows 3..5 get W, prefactors ``puf``, ``pwf``, ``pwt`` included.
+
+    Chunk c takes the row pairs (t, n-1-t) for t in its share of
+    0 … ⌈n/2⌉-1; each row pair costs n-1 pair evaluations, so the chunks are
+    balanced, and each writes only its own acc[c]: no races, and a result
+    independent of thread timing.
     """
-    n = pos.shape[1]
+    n = d.shape[1]
     nchunk = acc.shape[0]
     ntask = (n + 1) // 2
     for c in prange(nchunk):
-        blk = np.empty((4, 3, 3))
         a = acc[c]
+        blk = np.empty((4, 3, 3))
         for t in range(c * ntask // nchunk, (c + 1) * ntask // nchunk):
-            _row_grand(t, pos, f, tq, wall, puf, pwf, pwt, blk, a)
-            if n - 1 - t != t:
-                _row_grand(n - 1 - t, pos, f, tq, wall, puf, pwf, pwt, blk, a)
+            i = t
+            for _ in range(2 if n - 1 - t != t else 1):
+                if rot:
+                    _row_grand(i, d, wall, puf, pwf, pwt, blk, a)
+                elif wall:
+                    _row_wall(i, d, a)
+                    # self block, from the generic formula: diagonal
+                    _uf_block(blk[0], 0.0, 0.0, d[2, i], d[2, i], wall)
+                    a[0, i] += blk[0, 0, 0] * d[3, i]
+                    a[1, i] += blk[0, 1, 1] * d[4, i]
+                    a[2, i] += blk[0, 2, 2] * d[5, i]
+                else:
+                    _row_rpy(i, d, a)
+                i = n - 1 - t

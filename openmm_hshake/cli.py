@@ -1,0 +1,224 @@
+"""The ``openmm-hshake`` command line.
+
+``openmm-hshake run SCENE``
+    Simulate a named scene (see ``openmm-hshake scenes``), writing a DCD
+    trajectory, a topology (mmCIF, readable by mdtraj), per-frame observables
+    (CSV), a JSON summary and a PNG plot into ``OUTPUT/SCENE/``.
+``openmm-hshake scenes``
+    List the scenes.
+``openmm-hshake check``
+    Print each kernel platform's difference from ``reference``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import openmm
+import openmm.app as app
+import openmm.unit as u
+
+from . import analysis, dynamics, hshake, scenes
+from .integrator import HSHAKEIntegrator
+from .reporters import HSHAKEReporter
+
+__all__ = ["main"]
+
+
+class _Progress:
+    """A one-line progress bar on stderr (an OpenMM reporter)."""
+
+    def __init__(self, total, interval, stream=sys.stderr, enabled=True):
+        self.total, self.interval, self.stream, self.enabled = total, interval, stream, enabled
+        self.start = time.perf_counter()
+
+    def describeNextReport(self, simulation):
+        steps = self.interval - simulation.currentStep % self.interval
+        return {"steps": steps, "periodic": None, "include": []}
+
+    def report(self, simulation, state):
+        if not self.enabled:
+            return
+        done = simulation.currentStep
+        frac = done / self.total
+        elapsed = time.perf_counter() - self.start
+        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
+        bar = "#" * int(30 * frac)
+        self.stream.write(f"\r[{bar:<30}] {done}/{self.total} steps  {elapsed:6.1f} s"
+                          f"  (eta {eta:5.1f} s)")
+        if done >= self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def _observables(setup, frames, times):
+    """Per-frame observables of the scene's particles."""
+    rows = {"time_s": times}
+    for name, idx in setup.groups.items():
+        com = analysis.center_of_mass(frames, idx)
+        for k, axis in enumerate("xyz"):
+            rows[f"{name}_com_{axis}_um"] = com[:, k] / 1000.0
+        if len(idx) > 2:
+            rows[f"{name}_end_to_end_um"] = np.linalg.norm(
+                analysis.end_to_end(frames, idx), axis=1) / 1000.0
+        else:
+            rows[f"{name}_Q_deg"] = np.degrees(analysis.orientation_angle(frames, idx))
+    # from the single-precision DCD frames: limited by their rounding
+    rows["dcd_max_relative_residual"] = analysis.compute_constraint_violations(
+        frames, setup.scene.constraints).max(axis=1)
+    return rows
+
+
+def _write_csv(path, rows):
+    keys = list(rows)
+    data = np.column_stack([np.asarray(rows[k], dtype=float) for k in keys])
+    np.savetxt(path, data, delimiter=",", header=",".join(keys), comments="")
+
+
+def _plot(path, setup, rows, solver_log, frames):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(14, 4))
+    for name in setup.groups:
+        ax1.plot(rows[f"{name}_com_x_um"], rows[f"{name}_com_z_um"], label=name)
+    ax1.set_xlabel("centre of mass x (µm)")
+    ax1.set_ylabel("centre of mass z (µm)")
+    ax1.set_title(f"{setup.name}: centre-of-mass paths")
+    ax1.legend(fontsize="small")
+    for k in np.linspace(0, len(frames) - 1, 5).astype(int):
+        x = frames[k] / 1000.0
+        line, = ax2.plot(x[:, 0], x[:, 1], "-", lw=0.8)
+        ax2.plot(x[:, 0], x[:, 1], "o", ms=3, color=line.get_color(),
+                 label=f"t = {rows['time_s'][k]:.3g} s")
+    ax2.set_aspect("equal", adjustable="datalim")
+    ax2.set_xlabel("x (µm)")
+    ax2.set_ylabel("y (µm)")
+    ax2.set_title("bead snapshots (top view)")
+    ax2.legend(fontsize="x-small")
+    log = np.atleast_2d(np.loadtxt(solver_log, delimiter=",", comments="#"))
+    ax3.semilogy(log[:, 1] * 1e-12, np.maximum(log[:, 5], 1e-18), label="integrator (float64)")
+    ax3.axhline(setup.tolerance, color="k", ls="--", lw=0.8, label="tolerance")
+    ax3.set_xlabel("time (s)")
+    ax3.set_ylabel("largest relative constraint residual")
+    ax3.legend(fontsize="small")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def run(args):
+    kwargs = {"platform": args.platform}
+    if args.mobility:
+        kwargs["mobility"] = args.mobility
+    setup = scenes.make_scene(args.scene, **kwargs)
+    n_steps = args.steps if args.steps is not None else setup.n_steps
+    dt = args.timestep * u.second if args.timestep is not None else setup.timestep
+    scheme = args.scheme or setup.scheme
+    tolerance = args.tolerance if args.tolerance is not None else setup.tolerance
+    out = Path(args.output) / setup.name
+    out.mkdir(parents=True, exist_ok=True)
+
+    integrator = HSHAKEIntegrator(dt, setup.mobility, scheme=scheme, solver=args.solver,
+                                  tolerance=tolerance, max_iterations=args.max_iterations,
+                                  platform=args.platform)
+    platform = openmm.Platform.getPlatformByName(args.openmm_platform)
+    sim = app.Simulation(setup.scene.topology, setup.scene.system, integrator, platform)
+    sim.context.setPositions(setup.scene.positions)
+    interval = max(1, args.report_interval or n_steps // 200)
+    dcd = out / "trajectory.dcd"
+    app.PDBxFile.writeFile(setup.scene.topology, setup.scene.positions,
+                           open(out / "topology.cif", "w"))
+    sim.reporters.append(app.DCDReporter(str(dcd), interval))
+    sim.reporters.append(HSHAKEReporter(str(out / "solver.csv"), interval))
+    sim.reporters.append(_Progress(n_steps, max(1, n_steps // 50), enabled=not args.quiet))
+    start = time.perf_counter()
+    sim.step(n_steps)
+    wall = time.perf_counter() - start
+    for reporter in sim.reporters:
+        if hasattr(reporter, "close"):
+            reporter.close()
+    del sim.reporters[:]
+
+    traj = analysis.load_dcd(str(dcd), setup.scene.topology)
+    frames = np.vstack([setup.scene.positions.value_in_unit(u.nanometer)[None],
+                        traj.xyz])
+    times = np.concatenate([[0.0], traj.time]) * 1e-12  # ps -> s
+    rows = _observables(setup, frames, times)
+    _write_csv(out / "observables.csv", rows)
+    _plot(out / "summary.png", setup, rows, out / "solver.csv", frames)
+    stats = integrator.statistics.as_dict()
+    summary = {
+        "scene": setup.name, "description": setup.description,
+        "mobility": type(setup.mobility).__name__, "kernel_platform": setup.mobility.platform,
+        "openmm_platform": args.openmm_platform, "scheme": scheme, "solver": args.solver,
+        "timestep_s": dt.value_in_unit(u.second), "tolerance": tolerance, "steps": n_steps,
+        "simulated_time_s": n_steps * dt.value_in_unit(u.second), "wall_time_s": wall,
+        "seconds_per_step": wall / n_steps, "frames": len(frames),
+        "final_max_relative_residual": integrator.last_report.solve.residual,
+        "solver_statistics": stats,
+        "files": sorted(p.name for p in out.iterdir()),
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    print(json.dumps(summary, indent=2) if args.json else
+          f"{setup.name}: {n_steps} steps of {dt} in {wall:.1f} s "
+          f"({1e3 * wall / n_steps:.2f} ms/step), mean {stats['mean_iterations']:.1f} "
+          f"{args.solver} iterations/step, max residual {stats['max_residual']:.2e}; "
+          f"output in {out}/")
+    return 0
+
+
+def check(args):
+    from .mobility import RPY, RPYWall
+    from .platforms import available_platforms, platform_load_failures
+
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0.0, 8.0, size=(40, 3))
+    x[:, 2] += 0.5
+    f = rng.normal(size=x.shape)
+    print("platforms:", ", ".join(available_platforms()))
+    for name, reason in platform_load_failures().items():
+        print(f"  {name}: not available ({reason})")
+    for cls in (RPY, RPYWall):
+        ref = cls(1.0, 1.0, platform="reference").apply(x, f)
+        for name in available_platforms():
+            other = cls(1.0, 1.0, platform=name).apply(x, f)
+            err = np.abs(other - ref).max() / np.abs(ref).max()
+            print(f"  {cls.__name__:7s} apply   {name:10s} relative difference {err:.2e}")
+    return 0
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="openmm-hshake", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run", help="simulate a named scene")
+    p.add_argument("scene", choices=sorted(scenes.SCENES))
+    p.add_argument("--steps", type=int, help="number of steps (default: the paper's)")
+    p.add_argument("--timestep", type=float, help="time step in seconds")
+    p.add_argument("--scheme", choices=dynamics.SCHEMES)
+    p.add_argument("--solver", choices=hshake.SOLVERS, default="hshake")
+    p.add_argument("--mobility", choices=sorted(scenes._MOBILITIES))
+    p.add_argument("--tolerance", type=float, help="relative constraint tolerance")
+    p.add_argument("--max-iterations", type=int, default=1000)
+    p.add_argument("--platform", choices=["reference", "cpu"], default=None,
+                   help="kernel platform (default: fastest)")
+    p.add_argument("--openmm-platform", default="CPU", help="OpenMM platform for forces")
+    p.add_argument("--report-interval", type=int, help="steps between frames")
+    p.add_argument("--output", default="out", help="output folder")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+    p = sub.add_parser("scenes", help="list the scenes")
+    p.set_defaults(func=lambda a: print("\n".join(f"{k:18s} {v}" for k, v in
+                                                  scenes.describe().items())) or 0)
+    p = sub.add_parser("check", help="compare kernel platforms with reference")
+    p.set_defaults(func=check)
+    args = parser.parse_args(argv)
+    return args.func(args)

@@ -1,0 +1,139 @@
+"""Named scenes of the paper (Kutteh 2004, Sec. IV), ready to simulate.
+
+Each scene function returns a :class:`SceneSetup`: the builders' scene (an
+OpenMM System, Topology and positions), the mobility model and the paper's
+integration settings.  Physical parameters are the paper's: spheres of
+D = 1 µm in water (η = 1e-3 Pa·s), gravity F_s = 5.1313e-15 N per sphere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import openmm.unit as u
+
+from . import builders
+from .mobility import RPY, FreeDraining, RPYWall
+
+__all__ = ["SceneSetup", "SCENES", "make_scene", "DIAMETER", "VISCOSITY", "SEDIMENTATION_FORCE"]
+
+DIAMETER = 1.0 * u.micrometer
+VISCOSITY = 1.0e-3 * u.pascal * u.second
+SEDIMENTATION_FORCE = 5.1313e-15 * u.newton
+TEMPERATURE = 300.0 * u.kelvin
+
+_MOBILITIES = {"free_draining": FreeDraining, "rpy": RPY, "rpy_wall": RPYWall}
+
+
+@dataclass
+class SceneSetup:
+    """A scene with the paper's settings.
+
+    Attributes
+    ----------
+    name : str
+    description : str
+    scene : openmm_hshake.builders.Scene
+    mobility : MobilityModel
+    timestep : openmm.unit.Quantity
+    scheme : str
+    tolerance : float
+    n_steps : int
+        The paper's run length.
+    groups : dict
+        Named bead index groups (particles) for the analysis.
+    """
+
+    name: str
+    description: str
+    scene: object
+    mobility: object
+    timestep: object
+    scheme: str
+    tolerance: float
+    n_steps: int
+    groups: dict = field(default_factory=dict)
+
+
+def _mobility(kind, platform, wall_z=0.0):
+    cls = _MOBILITIES[kind]
+    radius = 0.5 * DIAMETER
+    if cls is RPYWall:
+        return cls(radius, VISCOSITY, wall_z=wall_z, platform=platform)
+    return cls(radius, VISCOSITY, platform=platform)
+
+
+def chain32(mobility="rpy", platform=None, seed=2004, n_beads=32):
+    """Sec. IV C: a 32-sphere chain pushed along +x from a random configuration.
+
+    31 distance constraints at 1.4 D, Lennard-Jones 6-12 between non-bonded
+    beads with σ = D and ε = k_B T (300 K), F_s along +x on every sphere,
+    δt = 0.01 s, Euler, χ = 1e-6, 4300 steps.
+    """
+    particle = builders.chain(n_beads, DIAMETER, 1.4 * DIAMETER, shape="random", seed=seed,
+                              lennard_jones=dict(sigma=DIAMETER, epsilon=TEMPERATURE))
+    scene = builders.Scene(particle.bead_radius)
+    height = 0.0 if mobility != "rpy_wall" else 20 * DIAMETER.value_in_unit(u.nanometer)
+    idx = scene.add(particle, center=(0.0, 0.0, height))
+    scene.add_gravity(SEDIMENTATION_FORCE, direction=(1.0, 0.0, 0.0))
+    return SceneSetup("chain32", chain32.__doc__.strip().splitlines()[0], scene,
+                      _mobility(mobility, platform), 0.01 * u.second, "euler", 1e-6, 4300,
+                      {"chain": idx})
+
+
+def sedimenting_pair(mobility="rpy", platform=None, separation=3.0, particle="rsd"):
+    """Sec. IV A: two rigid dimers (or quadrimers) sedimenting side by side.
+
+    Axes vertical (Q = 0), centre-of-mass separation R = ``separation`` · a
+    with a the major semi-axis, gravity −ẑ, δt = 0.005 s, Euler.
+    """
+    template = (builders.rigid_dimer(DIAMETER) if particle == "rsd"
+                else builders.rigid_quadrimer(DIAMETER))
+    a = template.analytical_properties["major_semi_axis"]
+    scene = builders.Scene(template.bead_radius)
+    groups = {}
+    height = 0.0 if mobility != "rpy_wall" else 2000 * a.value_in_unit(u.nanometer)
+    for placement in builders.sedimenting_pair(template, separation * a, height=height):
+        groups[placement["name"]] = scene.add(template, **placement)
+    scene.add_gravity(SEDIMENTATION_FORCE)
+    return SceneSetup("sedimenting-pair", sedimenting_pair.__doc__.strip().splitlines()[0],
+                      scene, _mobility(mobility, platform), 0.005 * u.second, "euler", 1e-6,
+                      2000, groups)
+
+
+def dimer_wall(mobility="rpy_wall", platform=None, tilt_deg=4.0):
+    """Sec. IV B: a rigid dimer sedimenting towards a wall tilted by J.
+
+    Start at Z/a = 10.36 with axis angle Q = 135°, gravity tilted by J,
+    δt = 0.01 s, Euler, with a short-ranged repulsive wall.
+    """
+    template = builders.rigid_dimer(DIAMETER)
+    a = template.analytical_properties["major_semi_axis"].value_in_unit(u.nanometer)
+    scene = builders.Scene(template.bead_radius)
+    idx = scene.add(template, center=(0.0, 0.0, 10.36 * a),
+                    orientation=135.0 * u.degree)
+    scene.add_gravity(SEDIMENTATION_FORCE,
+                      direction=builders.tilted_gravity_direction(tilt_deg * u.degree))
+    scene.add_wall_repulsion(0.0, 10.0 * TEMPERATURE, 0.05 * DIAMETER)
+    return SceneSetup("dimer-wall", dimer_wall.__doc__.strip().splitlines()[0], scene,
+                      _mobility(mobility, platform), 0.01 * u.second, "euler", 1e-6, 3000,
+                      {"dimer": idx})
+
+
+SCENES = {"chain32": chain32, "sedimenting-pair": sedimenting_pair, "dimer-wall": dimer_wall}
+
+
+def make_scene(name, **kwargs):
+    """Build the named scene; ``kwargs`` go to its function."""
+    try:
+        fn = SCENES[name]
+    except KeyError:
+        raise ValueError(f"unknown scene {name!r}; choose one of {sorted(SCENES)}") from None
+    return fn(**kwargs)
+
+
+def describe():
+    """One line per scene."""
+    return {name: fn.__doc__.strip().splitlines()[0] for name, fn in SCENES.items()}
+
