@@ -10,7 +10,7 @@ the pair rate N²/time and, measured in the same run,
   3×3 block M_ij in full (textbook formulas, no use of M_ji = M_ij^T), which
   is what one writes first.
 
-Run ``python benchmarks/bench_mobility.py`` (about a minute);
+Run ``python benchmarks/bench_mobility.py`` (well under a minute);
 ``--platform cpu -N 1000 4000`` narrows it down.
 """
 
@@ -120,14 +120,22 @@ def straightforward_apply(pos, b, f, wall):
 
 
 def baseline_apply(x, f, wall):
-    """Straightforward kernel with the same units as the public ``apply``."""
+    """Straightforward kernel with the same units as the public ``apply``.
+
+    It gets the same thread policy as the cpu platform (one thread below
+    ``SERIAL_PAIRS`` pair evaluations), so that small-N ratios compare the
+    kernels rather than the cost of waking the thread pool.
+    """
+    from openmm_hshake.platforms.cpu import _threads_for
+
     z = x[:, 2]
     pos = x / RADIUS
     b = np.ones(len(x))
     if wall:
         pos[:, 2] = np.maximum(z, RADIUS) / RADIUS
         b = np.clip(z / RADIUS, 0.0, 1.0)
-    u = straightforward_apply(pos, b, f, wall)
+    with _threads_for(len(x) ** 2 // 2):
+        u = straightforward_apply(pos, b, f, wall)
     return u / (6.0 * math.pi * VISCOSITY * RADIUS)
 
 

@@ -18,7 +18,7 @@ from openmm_hshake.constraints import (AngleConstraint, ConstraintSet, DistanceC
 from openmm_hshake.mobility import RPY, RPYWall
 
 COMBOS = [("euler", "hshake"), ("rk4", "hshake"), ("rk4", "coupled"),
-          ("rk4", "direct_correction")]
+          ("rk4", "direct_correction"), ("rk4_projected", "hshake"), ("euler", "newton")]
 STEPS = [10, 20, 40, 80]
 
 

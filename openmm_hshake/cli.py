@@ -134,8 +134,8 @@ def run(args):
     sim.context.setPositions(setup.scene.positions)
     interval = max(1, args.report_interval or n_steps // 200)
     dcd = out / "trajectory.dcd"
-    app.PDBxFile.writeFile(setup.scene.topology, setup.scene.positions,
-                           open(out / "topology.cif", "w"))
+    with open(out / "topology.cif", "w") as fh:
+        app.PDBxFile.writeFile(setup.scene.topology, setup.scene.positions, fh)
     sim.reporters.append(app.DCDReporter(str(dcd), interval))
     sim.reporters.append(HSHAKEReporter(str(out / "solver.csv"), interval))
     sim.reporters.append(_Progress(n_steps, max(1, n_steps // 50), enabled=not args.quiet))
@@ -164,7 +164,7 @@ def run(args):
         "seconds_per_step": wall / n_steps, "frames": len(frames),
         "final_max_relative_residual": integrator.last_report.solve.residual,
         "solver_statistics": stats,
-        "files": sorted(p.name for p in out.iterdir()),
+        "files": sorted({p.name for p in out.iterdir()} | {"summary.json"}),
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary, indent=2) if args.json else

@@ -3,19 +3,21 @@
 The equation of motion is the Stokesian one with torque-free spheres,
 dr/dt = μ(r)·F(r) (Kutteh 2004, Eq. 3 with T = 0).  A step is
 
-1. the unconstrained predictor r'(t0 + δt): Euler (Eq. 9) or the classic
-   four-stage Runge–Kutta (Eqs. 10–11), re-evaluating μ and F at each stage;
-   with ``solver="direct"`` or ``"direct_correction"`` each stage's velocity
-   is the direct method's projected velocity (Sec. II);
+1. the predictor r'(t0 + δt): Euler (Eq. 9) or the classic four-stage
+   Runge–Kutta (Eqs. 10–11), re-evaluating μ and F at each stage.  With
+   ``scheme="rk4_projected"`` (or the solvers ``"direct"`` and
+   ``"direct_correction"``) each stage's velocity is the direct method's
+   projected velocity U = (I − μG(GᵀμG)⁻¹Gᵀ)μF (Sec. II), with μ and G at
+   that stage's positions;
 2. the correction of Eq. (12), with μ and ∇σ at t0 (:func:`hshake.solve`).
 
 Warnings
 --------
-The correction uses the mobility and gradients at t0 only, so the combination
-RK4 + correction is not fourth order in general: the order actually achieved
-is measured and reported in ``docs/accuracy.md``.  With
-``solver="direct_correction"`` every RK4 stage is projected onto the
-constraint manifold's tangent space, which restores the higher order.
+The correction uses the mobility and gradients at t0 only, so the paper's
+RK4 + correction is only first order: measured in ``docs/accuracy.md``.
+``scheme="rk4_projected"`` projects every RK4 stage on the constraint
+tangent space and keeps fourth order; the final correction then only removes
+the drift.
 """
 
 from __future__ import annotations
@@ -25,12 +27,36 @@ import time
 import numpy as np
 
 from . import hshake
-from .errors import NonFiniteForceError
+from .errors import ConstraintGeometryError, ConvergenceError, NonFiniteForceError
 from .results import StepReport
 
-__all__ = ["SCHEMES", "step", "predict"]
+__all__ = ["SCHEMES", "step", "predict", "advance", "KernelCounter"]
 
-SCHEMES = ("euler", "rk4")
+SCHEMES = ("euler", "rk4", "rk4_projected")
+
+
+class KernelCounter:
+    """Counts the mobility kernel calls of a step, proxying a mobility model.
+
+    Every attribute is forwarded; ``apply``, ``pair_blocks`` and ``matrix``
+    are counted in :attr:`calls`, so the step report shows what each step
+    really evaluated (and what its plan skipped).
+    """
+
+    _COUNTED = ("apply", "pair_blocks", "matrix")
+
+    def __init__(self, mobility):
+        self._mobility = mobility
+        self.calls = dict.fromkeys(self._COUNTED, 0)
+
+    def __getattr__(self, name):
+        target = getattr(self._mobility, name)
+        if name in self._COUNTED:
+            def counted(*args, **kwargs):
+                self.calls[name] += 1
+                return target(*args, **kwargs)
+            return counted
+        return target
 
 
 def _check_forces(forces, where):
@@ -54,7 +80,7 @@ def predict(x0, force_fn, mobility, dt, scheme="euler", constraints=None, projec
         ``force_fn(x) -> (n, 3)`` forces at positions x.
     mobility : MobilityModel
     dt : float
-    scheme : {"euler", "rk4"}
+    scheme : {"euler", "rk4", "rk4_projected"}
     constraints : ConstraintSet, optional
         Needed when ``projected`` is true.
     projected : bool
@@ -87,7 +113,7 @@ def predict(x0, force_fn, mobility, dt, scheme="euler", constraints=None, projec
     k1 = velocity(x0, forces0)
     if scheme == "euler":
         x_pred = x0 + dt * k1  # Eq. (9)
-    elif scheme == "rk4":
+    elif scheme in ("rk4", "rk4_projected"):
         # Eqs. (10)-(11): classic Runge–Kutta, μ and F re-evaluated at each stage
         k2 = velocity(x0 + 0.5 * dt * k1, where="RK4 stage 2")
         k3 = velocity(x0 + 0.5 * dt * k2, where="RK4 stage 3")
@@ -111,7 +137,7 @@ def step(x0, force_fn, mobility, constraints, dt, scheme="euler", solver="hshake
     mobility : MobilityModel
     constraints : ConstraintSet
     dt : float
-    scheme : {"euler", "rk4"}
+    scheme : {"euler", "rk4", "rk4_projected"}
     solver : str
         One of :data:`openmm_hshake.hshake.SOLVERS`.
     tolerance, max_iterations, platform
@@ -127,13 +153,48 @@ def step(x0, force_fn, mobility, constraints, dt, scheme="euler", solver="hshake
     """
     start = time.perf_counter()
     x0 = np.asarray(x0, dtype=np.float64)
-    projected = solver in ("direct", "direct_correction")
-    x_pred, n_forces, n_products = predict(x0, force_fn, mobility, dt, scheme,
+    counter = KernelCounter(mobility)
+    projected = (scheme == "rk4_projected" or solver in ("direct", "direct_correction")) \
+        and len(constraints) > 0
+    x_pred, n_forces, n_products = predict(x0, force_fn, counter, dt, scheme,
                                            constraints, projected, forces0)
-    x, result = hshake.solve(x_pred, x0, constraints, mobility, dt, solver=solver,
+    x, result = hshake.solve(x_pred, x0, constraints, counter, dt, solver=solver,
                              tolerance=tolerance, max_iterations=max_iterations,
                              platform=platform)
+    calls = dict(counter.calls)
+    calls["stage_one_sweep"] = result.nit if solver in ("hshake", "shake_star") else 0
     report = StepReport(scheme=scheme, solve=result, n_force_evaluations=n_forces,
                         n_mobility_products=n_products + result.n_mobility_products,
-                        wall_time=time.perf_counter() - start)
+                        wall_time=time.perf_counter() - start, kernel_calls=calls)
     return x, report
+
+
+def advance(x0, force_fn, mobility, constraints, dt, max_halvings=0, forces0=None, **kw):
+    """:func:`step`, retried as two half steps when the solver does not converge.
+
+    With ``max_halvings = k`` a step whose constraint solve fails — it raises
+    :class:`~openmm_hshake.errors.ConvergenceError`, or
+    :class:`~openmm_hshake.errors.ConstraintGeometryError` because a too-long
+    step made the linearisation singular — is replaced by two steps of δt/2,
+    recursively down to δt/2^k; the error is raised only when the smallest
+    sub-step fails too.  Off (k = 0) by default.
+
+    Returns
+    -------
+    x : (n, 3) ndarray
+    report : StepReport
+        Of the last sub-step, with ``n_substeps`` and ``halvings`` set and the
+        counts (iterations, products, force evaluations, wall time) summed
+        over the sub-steps.
+    """
+    try:
+        return step(x0, force_fn, mobility, constraints, dt, forces0=forces0, **kw)
+    except (ConvergenceError, ConstraintGeometryError):
+        if max_halvings <= 0:
+            raise
+    start = time.perf_counter()
+    x_half, first = advance(x0, force_fn, mobility, constraints, 0.5 * dt, max_halvings - 1,
+                            forces0=forces0, **kw)
+    x, second = advance(x_half, force_fn, mobility, constraints, 0.5 * dt, max_halvings - 1,
+                        **kw)
+    return x, second.merged(first, time.perf_counter() - start)

@@ -26,6 +26,13 @@ Solvers (``solver=``):
     The coupled technique (Sec. III A, Eqs. 20–23): all γ at once, iterating
     the l×l linear system A(r', t0) Δγ = −σ with the quadratic terms carried
     by re-evaluating σ at the corrected positions.
+``"newton"``
+    Beyond the paper: Newton's method on the same equations (Eq. 12 with
+    σ(r) = 0), A = ∇σ(r)·g re-evaluated at the current positions, so the
+    iteration converges quadratically (a few iterations whatever the chain
+    length).  A is assembled from the 3×3 blocks up to
+    :data:`DENSE_LIMIT` constrained particles, and applied matrix-free with
+    GMRES, preconditioned by the local blocks, above.
 ``"direct"``
     The direct method (Sec. II, Eqs. 5–6) applies no position correction:
     the constraint forces enter the velocities (:func:`projected_velocities`)
@@ -45,7 +52,7 @@ from .results import ConstraintSolveResult
 
 __all__ = ["SOLVERS", "solve", "projected_velocities", "LocalCorrection", "scatter_to_particles"]
 
-SOLVERS = ("hshake", "shake_star", "coupled", "direct", "direct_correction")
+SOLVERS = ("hshake", "shake_star", "coupled", "newton", "direct", "direct_correction")
 
 
 def scatter_to_particles(per_slot, indices, n):
@@ -164,54 +171,175 @@ def _hshake(x, corr, tol, max_iterations, kernels, stage_two, solver):
 
 
 def _jacobian_on(constraints, grad, subset, n):
-    """Dense Jacobian (l, 3|subset|) of the constraints with respect to ``subset``."""
+    """Sparse Jacobian (l, 3|subset|) of the constraints with respect to ``subset``."""
+    import scipy.sparse
+
     pos = -np.ones(n, dtype=np.int64)
     pos[subset] = np.arange(len(subset))
-    l = len(constraints)
-    jac = np.zeros((l, len(subset), 3))
     idx = constraints.indices
+    rows, cols, vals = [], [], []
     for s in range(4):
         p = idx[:, s]
-        ok = p >= 0
-        np.add.at(jac, (np.flatnonzero(ok), pos[p[ok]]), grad[ok, s])
-    return jac.reshape(l, 3 * len(subset))
+        ok = np.flatnonzero(p >= 0)
+        for d in range(3):
+            rows.append(ok)
+            cols.append(3 * pos[p[ok]] + d)
+            vals.append(grad[ok, s, d])
+    return scipy.sparse.csr_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(len(constraints), 3 * len(subset)))
 
 
 def _block_matrix(mobility, x, subset):
     """Dense translational mobility restricted to the particles ``subset``."""
     m = len(subset)
+    if m == len(x):
+        return mobility.matrix(x)
     i, j = np.meshgrid(subset, subset, indexing="ij")
     blocks = mobility.pair_blocks(x, np.stack([i.ravel(), j.ravel()], axis=-1))
     return blocks.reshape(m, m, 3, 3).transpose(0, 2, 1, 3).reshape(3 * m, 3 * m)
 
 
-def _coupled(x, corr, tol, max_iterations, solver):
-    """Coupled technique, Sec. III A: A(r', t0) Δγ = −σ(r(γ)) iterated."""
+#: Constrained particles above which "newton" goes matrix-free (Krylov).
+DENSE_LIMIT = 1500
+
+
+class _GlobalSystem:
+    """The l×l system of the coupled and Newton solvers.
+
+    The constrained positions are r_c(γ) = r'_c + g_c γ with
+    g_c = −δt μ_cc(t0) ∇σ(t0)ᵀ (Eq. 12 restricted to P_c), and the
+    linearised system is A Δγ = −σ(r(γ)) with A = ∇σ(ξ) g_c
+    (A(ξ, t0) of Eq. 20).  With ``dense`` the 3×3 blocks of μ_cc are
+    assembled once; otherwise every product with g_c is one matrix-free
+    mobility product, and A is applied inside a Krylov solver,
+    preconditioned by the local blocks (the part of A stage I sees).
+    """
+
+    def __init__(self, x_pred, corr, dense):
+        self.corr = corr
+        cs = corr.constraints
+        self.n = len(x_pred)
+        self.c = cs.constrained_particles
+        self.x_pred_c = x_pred[self.c].copy()
+        self.jac0 = _jacobian_on(cs, corr.grad0, self.c, self.n)
+        self.dense = dense
+        self.products = 0
+        self.krylov_iterations = 0
+        if dense:
+            mu_cc = _block_matrix(corr.mobility, corr.x0, self.c)
+            # g_c = −δt μ_cc J0ᵀ = −δt (J0 μ_cc)ᵀ, μ_cc symmetric
+            self.g_c = -corr.dt * np.asarray((self.jac0 @ mu_cc).T)
+
+    def displacement(self, gamma):
+        """g_c γ as (|P_c|, 3) displacements of the constrained particles."""
+        if self.dense:
+            return (self.g_c @ gamma).reshape(-1, 3)
+        self.products += 1
+        return self.corr.full_displacement(gamma)[self.c]
+
+    def positions(self, x, gamma):
+        x[self.c] = self.x_pred_c + self.displacement(gamma)
+        return x
+
+    def jacobian_at(self, x):
+        return _jacobian_on(self.corr.constraints, self.corr.constraints.gradients(x),
+                            self.c, self.n)
+
+    def factor(self, x, solver):
+        """Factor (dense) or prepare (matrix-free) A(x, t0)."""
+        jac = self.jacobian_at(x)
+        if self.dense:
+            a = np.asarray(jac @ self.g_c)
+            try:
+                return ("lu", _lu_factor(a))
+            except (np.linalg.LinAlgError, ValueError) as exc:
+                raise ConstraintGeometryError(
+                    f"{solver}: the constraint matrix A = ∇σ·μ·∇σ is singular ({exc}); the "
+                    "constraint set is redundant or its geometry degenerate") from exc
+        return ("krylov", jac, self._local_preconditioner(jac))
+
+    def _local_preconditioner(self, jac):
+        """Sparse LU of A restricted to the local blocks μ_ij, i, j ∈ n_k."""
+        import scipy.sparse
+        import scipy.sparse.linalg
+
+        corr = self.corr
+        cs = corr.constraints
+        pos = -np.ones(self.n, dtype=np.int64)
+        pos[self.c] = np.arange(len(self.c))
+        idx = cs.indices
+        rows, cols, vals = [], [], []
+        for s in range(4):
+            p = idx[:, s]
+            ok = np.flatnonzero(p >= 0)
+            for d in range(3):
+                rows.append(3 * pos[p[ok]] + d)
+                cols.append(ok)
+                vals.append(corr.g_local[ok, s, d])
+        g_local = scipy.sparse.csr_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(3 * len(self.c), len(cs)))
+        a_local = (jac @ g_local).tocsc()
+        try:
+            return scipy.sparse.linalg.splu(a_local)
+        except RuntimeError as exc:
+            raise ConstraintGeometryError(
+                f"newton: the local constraint matrix is singular ({exc}); the constraint set "
+                "is redundant or its geometry degenerate") from exc
+
+    def solve(self, factored, rhs, tol):
+        if factored[0] == "lu":
+            return _lu_solve(factored[1], rhs)
+        import scipy.sparse.linalg
+
+        _, jac, pre = factored
+        l = len(rhs)
+
+        def matvec(v):
+            return jac @ self.displacement(v).reshape(-1)
+
+        op = scipy.sparse.linalg.LinearOperator((l, l), matvec=matvec, dtype=float)
+        prec = scipy.sparse.linalg.LinearOperator((l, l), matvec=pre.solve, dtype=float)
+        counter = {"n": 0}
+
+        def count(_):
+            counter["n"] += 1
+
+        sol, info = scipy.sparse.linalg.gmres(op, rhs, M=prec, rtol=tol, atol=0.0,
+                                              restart=60, maxiter=20, callback=count,
+                                              callback_type="pr_norm")
+        self.krylov_iterations += counter["n"]
+        return sol
+
+
+def _global_solve(x, corr, tol, max_iterations, solver, newton):
+    """All γ at once: the coupled technique (Sec. III A) or Newton.
+
+    ``coupled``: A is taken at r' and factored once; the iteration
+    γ ← γ − A⁻¹σ(r(γ)) carries the quadratic terms Q(γ) of Eq. (20) by
+    re-evaluating σ at the corrected positions.  ``newton``: A is
+    re-evaluated at the current positions at every iteration.
+    """
     cs = corr.constraints
-    n = len(x)
-    c = cs.constrained_particles
-    mu_cc = _block_matrix(corr.mobility, corr.x0, c)
-    jac0 = _jacobian_on(cs, corr.grad0, c, n)
-    g_c = -corr.dt * mu_cc @ jac0.T  # (3|c|, l): g_ik for i ∈ P_c, all k
-    x_pred_c = x[c].copy()
-    jac_pred = _jacobian_on(cs, cs.gradients(x), c, n)
-    a = jac_pred @ g_c  # A(r', t0), Eq. (20)
-    try:
-        lu = _lu_factor(a)
-    except np.linalg.LinAlgError as exc:
-        raise ConstraintGeometryError(
-            f"{solver}: the constraint matrix A = ∇σ·μ·∇σ is singular ({exc}); the constraint "
-            "set is redundant or its geometry degenerate") from exc
+    dense = (not newton) or len(cs.constrained_particles) <= DENSE_LIMIT
+    system = _GlobalSystem(x, corr, dense)
     gamma = np.zeros(len(cs))
+    factored = system.factor(x, solver)
+    scale = np.maximum(tol, 1e-300)
     for nit in range(1, max_iterations + 1):
         sigma = cs.values(x)
         if np.all(np.abs(sigma) < tol):
-            return x, gamma, nit - 1, 0, 0
-        gamma -= _lu_solve(lu, sigma)
-        x[c] = x_pred_c + (g_c @ gamma).reshape(-1, 3)
-        _check_finite(x, cs, solver, nit, 0)
+            return x, gamma, nit - 1, system, 0
+        if newton and nit > 1:
+            factored = system.factor(x, solver)
+        # Krylov accuracy: well below the tolerance relative to the residual
+        krylov_tol = min(1e-3, 0.1 * float(np.min(scale / np.maximum(np.abs(sigma), 1e-300))))
+        gamma -= system.solve(factored, sigma, krylov_tol)
+        system.positions(x, gamma)
+        _check_finite(x, cs, solver, nit, system.products)
     sigma = cs.values(x)
-    return x, gamma, max_iterations, 0, (0 if np.all(np.abs(sigma) < tol) else 1)
+    return x, gamma, max_iterations, system, (0 if np.all(np.abs(sigma) < tol) else 1)
 
 
 def _lu_factor(a):
@@ -281,9 +409,12 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
     kernels = constraint_kernels(platform if platform is not None else mobility.platform)
     corr = correction if correction is not None else LocalCorrection(x0, cs, mobility, dt)
     hi = mobility.has_hydrodynamic_interactions
-    if solver == "coupled":
-        x, gamma, nit, products, status = _coupled(x, corr, tol, max_iterations, solver)
-        products += len(cs.constrained_particles)  # dense μ_cc stands for |P_c| products
+    krylov, blocks = 0, 1
+    if solver in ("coupled", "newton"):
+        x, gamma, nit, system, status = _global_solve(x, corr, tol, max_iterations, solver,
+                                                      newton=(solver == "newton"))
+        products, krylov = system.products, system.krylov_iterations
+        blocks += int(system.dense)
     else:
         stage_two = solver != "shake_star" and hi
         x, gamma, nit, products, status = _hshake(x, corr, tol, max_iterations, kernels,
@@ -296,8 +427,8 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
     residual, worst, particles = _worst(cs, x)
     result = ConstraintSolveResult.make(
         status, solver=solver, nit=nit, residual=residual, worst_constraint=worst,
-        worst_particles=particles, n_mobility_products=products, n_block_evaluations=1,
-        multipliers=gamma)
+        worst_particles=particles, n_mobility_products=products, n_block_evaluations=blocks,
+        krylov_iterations=krylov, multipliers=gamma)
     if status != 0:
         raise ConvergenceError(
             f"{solver} did not converge in {nit} iterations: constraint {worst} on particles "

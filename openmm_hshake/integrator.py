@@ -71,11 +71,13 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         :class:`~openmm_hshake.mobility.RPY` or
         :class:`~openmm_hshake.mobility.RPYWall`, built with the beads' radius
         and the fluid viscosity (use Quantities, so that it is in MD units).
-    scheme : {"euler", "rk4"}
-        Predictor: Euler (Eq. 9) or classic RK4 (Eqs. 10–11).
+    scheme : {"euler", "rk4", "rk4_projected"}
+        Predictor: Euler (Eq. 9), classic RK4 (Eqs. 10–11), or RK4 with every
+        stage projected on the constraint tangent space (fourth order; see
+        :mod:`openmm_hshake.dynamics`).
     solver : str
-        ``"hshake"`` (default), ``"shake_star"``, ``"coupled"``, ``"direct"``
-        or ``"direct_correction"``; see :mod:`openmm_hshake.hshake`.
+        ``"hshake"`` (default), ``"shake_star"``, ``"coupled"``, ``"newton"``,
+        ``"direct"`` or ``"direct_correction"``; see :mod:`openmm_hshake.hshake`.
     tolerance : float
         Relative constraint tolerance χ (|σ| < χ·d² for distances, χ·α for
         angles; absolute χ rad for zero torsions).  Stored as OpenMM's
@@ -84,6 +86,12 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         Iteration limit of the constraint solver.
     platform : {"reference", "cpu"} or None
         Kernel platform of the constraint solver (the mobility has its own).
+    step_halving : int
+        Automatic step halving: a step whose constraint solve does not
+        converge is retried as two half steps, down to δt/2^k with
+        k = ``step_halving``.  0 (default) turns it off; when it happens the
+        step's :class:`~openmm_hshake.results.StepReport` says so
+        (``halvings``, ``n_substeps``) and :attr:`statistics` counts it.
 
     Notes
     -----
@@ -115,7 +123,7 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
     """
 
     def __init__(self, timestep, mobility, scheme="euler", solver="hshake", tolerance=1e-6,
-                 max_iterations=1000, platform=None):
+                 max_iterations=1000, platform=None, step_halving=0):
         dt = float(units.to_md(timestep, units.TIME, "timestep"))
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"timestep must be positive and finite, got {timestep!r}")
@@ -137,6 +145,9 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         self._solver = solver
         self._max_iterations = int(max_iterations)
         self._platform = platform
+        self._step_halving = int(step_halving)
+        if self._step_halving < 0:
+            raise ValueError(f"step_halving must be >= 0, got {step_halving!r}")
         # Everything needed to rebuild the Python object from XML.
         self.addGlobalVariable(LOST_CLASS_MARKER, 1e308)
         self.addGlobalVariable("hshake_mobility_model", _MODEL_CODES[mobility.model])
@@ -149,6 +160,7 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         self.addGlobalVariable("hshake_solver", _SOLVER_CODES[solver])
         self.addGlobalVariable("hshake_max_iterations", self._max_iterations)
         self.addGlobalVariable("hshake_platform", _PLATFORM_CODES[platform])
+        self.addGlobalVariable("hshake_step_halving", self._step_halving)
         self.addPerDofVariable(_POSITION_MIRROR, 0.0)
         # Only a plain copy ever runs this: inf − inf poisons the positions.
         m = LOST_CLASS_MARKER
@@ -189,7 +201,8 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         return dict(timestep=self.getStepSize(), mobility=self._mobility,
                     scheme=self._scheme, solver=self._solver,
                     tolerance=self.getConstraintTolerance(),
-                    max_iterations=self._max_iterations, platform=self._platform)
+                    max_iterations=self._max_iterations, platform=self._platform,
+                    step_halving=self._step_halving)
 
     def __deepcopy__(self, memo):
         args = self._init_args()
@@ -343,15 +356,15 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
                 return self._forces(context)[mobile]
             x0, f0 = x_all[mobile], f_all[mobile]
         try:
-            x1, report = dynamics.step(
-                x0, force_fn, self._mobility, scene["constraints"], dt, scheme=self._scheme,
+            x1, report = dynamics.advance(
+                x0, force_fn, self._mobility, scene["constraints"], dt,
+                max_halvings=self._step_halving, forces0=f0, scheme=self._scheme,
                 solver=self._solver, tolerance=self.getConstraintTolerance(),
-                max_iterations=self._max_iterations, platform=self._platform, forces0=f0)
+                max_iterations=self._max_iterations, platform=self._platform)
             if self._mobility.has_wall:
                 self._check_wall(x1)
         except HSHAKEError:
-            if self._scheme != "euler":
-                context.setPositions(x_all)
+            context.setPositions(x_all)
             raise
         if scene["all_mobile"]:
             new = x1
@@ -398,6 +411,7 @@ def restore_integrator(integrator):
                            solver=hshake.SOLVERS[int(names["hshake_solver"])],
                            tolerance=integrator.getConstraintTolerance(),
                            max_iterations=int(names["hshake_max_iterations"]),
-                           platform=platform)
+                           platform=platform,
+                           step_halving=int(names.get("hshake_step_halving", 0)))
     new.setIntegrationForceGroups(integrator.getIntegrationForceGroups())
     return new

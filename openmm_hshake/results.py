@@ -7,7 +7,7 @@ exists (``success``, ``status``, ``message``, ``nit``), with
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -47,8 +47,7 @@ class ConstraintSolveResult(_Printable):
         4 nothing to solve.
     message : str
     solver : str
-        ``"hshake"``, ``"shake_star"``, ``"coupled"``, ``"direct"`` or
-        ``"direct_correction"``.
+        One of :data:`openmm_hshake.hshake.SOLVERS`.
     nit : int
         Iterations (for HSHAKE: stage I + stage II cycles).
     residual : float
@@ -61,7 +60,12 @@ class ConstraintSolveResult(_Printable):
         Matrix-free mobility products used (one per stage II, one for the
         second part; the coupled solver counts one per column of μG).
     n_block_evaluations : int
-        Evaluations of local 3×3 mobility blocks (at most one per solve).
+        Evaluations of 3×3 mobility blocks: one for the local blocks of
+        stage I; the coupled and Newton solvers add one for the dense μ on
+        the constrained particles.
+    krylov_iterations : int
+        Krylov (GMRES) iterations of the matrix-free Newton solver; each is
+        one mobility product, already counted in ``n_mobility_products``.
     multipliers : ndarray
         The accumulated undetermined parameters γ_k (Eq. 31).
     """
@@ -76,6 +80,7 @@ class ConstraintSolveResult(_Printable):
     worst_particles: tuple = ()
     n_mobility_products: int = 0
     n_block_evaluations: int = 0
+    krylov_iterations: int = 0
     multipliers: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
@@ -91,7 +96,7 @@ class StepReport(_Printable):
     Attributes
     ----------
     scheme : str
-        ``"euler"`` or ``"rk4"``.
+        ``"euler"``, ``"rk4"`` or ``"rk4_projected"``.
     solve : ConstraintSolveResult
         The constraint correction at the end of the step.
     n_force_evaluations : int
@@ -100,6 +105,15 @@ class StepReport(_Printable):
         Mobility products of predictor and correction together.
     wall_time : float
         Seconds spent in the step.
+    kernel_calls : dict
+        Mobility kernel calls (``apply``, ``pair_blocks``, ``matrix``) and
+        stage I sweeps (``stage_one_sweep``) made by the step: what the scene
+        needed, and nothing else.
+    n_substeps : int
+        1, or the number of sub-steps when automatic step halving split the
+        step (:func:`openmm_hshake.dynamics.advance`).
+    halvings : int
+        How many times the step was halved (0: never).
     """
 
     scheme: str
@@ -107,6 +121,24 @@ class StepReport(_Printable):
     n_force_evaluations: int
     n_mobility_products: int
     wall_time: float
+    kernel_calls: dict = field(default_factory=dict)
+    n_substeps: int = 1
+    halvings: int = 0
+
+    def merged(self, earlier, wall_time):
+        """This report combined with the one of an earlier sub-step."""
+        calls = {k: self.kernel_calls.get(k, 0) + earlier.kernel_calls.get(k, 0)
+                 for k in set(self.kernel_calls) | set(earlier.kernel_calls)}
+        solve = replace(self.solve, nit=self.solve.nit + earlier.solve.nit,
+                        residual=max(self.solve.residual, earlier.solve.residual),
+                        n_mobility_products=(self.solve.n_mobility_products
+                                             + earlier.solve.n_mobility_products))
+        return replace(self, solve=solve,
+                       n_force_evaluations=self.n_force_evaluations + earlier.n_force_evaluations,
+                       n_mobility_products=self.n_mobility_products + earlier.n_mobility_products,
+                       wall_time=wall_time, kernel_calls=calls,
+                       n_substeps=self.n_substeps + earlier.n_substeps,
+                       halvings=max(self.halvings, earlier.halvings) + 1)
 
     @property
     def nit(self):
@@ -131,6 +163,7 @@ class RunningStatistics:
         self.total_force_evaluations = 0
         self.max_residual = 0.0
         self.total_wall_time = 0.0
+        self.halved_steps = 0
 
     def add(self, report):
         self.n_steps += 1
@@ -140,6 +173,7 @@ class RunningStatistics:
         self.total_force_evaluations += report.n_force_evaluations
         self.max_residual = max(self.max_residual, report.solve.residual)
         self.total_wall_time += report.wall_time
+        self.halved_steps += int(report.halvings > 0)
 
     @property
     def mean_iterations(self):
@@ -159,6 +193,7 @@ class RunningStatistics:
             "total_force_evaluations": self.total_force_evaluations,
             "max_residual": self.max_residual,
             "total_wall_time": self.total_wall_time,
+            "halved_steps": self.halved_steps,
         }
 
     def __repr__(self):

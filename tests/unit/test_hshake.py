@@ -6,7 +6,7 @@ import pytest
 from openmm_hshake import dynamics, hshake
 from openmm_hshake.constraints import (AngleConstraint, ConstraintSet, DistanceConstraint,
                                        TorsionConstraint)
-from openmm_hshake.errors import ConvergenceError, NonFiniteForceError
+from openmm_hshake.errors import ConstraintGeometryError, ConvergenceError, NonFiniteForceError
 from openmm_hshake.mobility import RPY, FreeDraining, RPYWall
 
 A, ETA, D = 1.0, 1.0, 2.0
@@ -59,7 +59,8 @@ def test_free_draining_hshake_is_plain_shake(rng, platform):
     np.testing.assert_allclose(x, expected, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("solver", ["hshake", "shake_star", "coupled", "direct_correction"])
+@pytest.mark.parametrize("solver", ["hshake", "shake_star", "coupled", "newton",
+                                    "direct_correction"])
 def test_constraints_hold_over_1000_steps(solver, rng):
     n = 6
     x = random_chain(rng, n, height=A + 0.5 * D)
@@ -154,3 +155,62 @@ def test_result_fields(rng):
     assert r.success and r.nit >= 1 and report.n_force_evaluations == 4
     assert r.n_mobility_products <= r.nit  # one stage II product per iteration at most
     assert report.n_mobility_products == 4 + r.n_mobility_products
+
+
+@pytest.mark.parametrize("matrix_free", [False, True], ids=["assembled", "krylov"])
+def test_newton_matches_tight_solution(matrix_free, rng, monkeypatch):
+    """Newton converges in a few iterations to the solution of Eq. 12."""
+    if matrix_free:
+        monkeypatch.setattr(hshake, "DENSE_LIMIT", 0)
+    n = 40
+    x0 = random_chain(rng, n, height=A + 0.3 * D)
+    cs = ConstraintSet([DistanceConstraint(i, i + 1, 1.2 * D) for i in range(n - 1)])
+    mobility = RPYWall(A, ETA)
+    dt = 0.2 / mobility.stokes_mobility
+    x_pred = x0 + dt * mobility.apply(x0, rng.normal(size=x0.shape))
+    x_n, r_n = hshake.solve(x_pred, x0, cs, mobility, dt, solver="newton", tolerance=1e-10)
+    x_h, r_h = hshake.solve(x_pred, x0, cs, mobility, dt, solver="hshake", tolerance=1e-13,
+                            max_iterations=100000)
+    assert r_n.nit <= 5 < r_h.nit
+    assert r_n.residual < 1e-10
+    assert (r_n.krylov_iterations > 0) == matrix_free
+    step = np.abs(x_pred - x0).max()
+    assert np.abs(x_n - x_h).max() < 1e-7 * step
+
+
+def test_step_plan_skips_what_the_scene_does_not_need(rng):
+    """Kernel-call counts prove which work each scene skipped."""
+    x0 = random_chain(rng, 6)
+    cs = ConstraintSet([DistanceConstraint(i, i + 1, 1.2 * D) for i in range(5)])
+    f = rng.normal(size=x0.shape)
+    fd = FreeDraining(A, ETA)
+    _, rep = dynamics.step(x0, lambda y: f, fd, cs, 0.1 / fd.stokes_mobility, tolerance=1e-10)
+    # free draining: the predictor's product only, no stage II, no second part
+    assert rep.kernel_calls["apply"] == 1 and rep.solve.n_mobility_products == 0
+    assert rep.kernel_calls["stage_one_sweep"] == rep.solve.nit
+    rpy = RPY(A, ETA)
+    _, rep = dynamics.step(x0, lambda y: f, rpy, cs, 0.1 / rpy.stokes_mobility, tolerance=1e-10)
+    # every bead constrained: stage II products but no second part
+    assert rep.kernel_calls["apply"] == 1 + rep.solve.n_mobility_products
+    assert rep.solve.n_mobility_products <= rep.solve.nit
+    assert rep.kernel_calls["pair_blocks"] == 1 and rep.kernel_calls["matrix"] == 0
+    x1 = np.vstack([x0, [[30.0, 0.0, 0.0]]])
+    f1 = np.vstack([f, [[1.0, 0.0, 0.0]]])
+    _, rep1 = dynamics.step(x1, lambda y: f1, rpy, cs, 0.1 / rpy.stokes_mobility,
+                            tolerance=1e-10)
+    # one unconstrained bead: exactly one more product, the second part
+    assert rep1.kernel_calls["apply"] == 2 + rep1.solve.n_mobility_products - 1
+
+
+def test_step_halving_rescues_a_hard_step(rng):
+    x0 = random_chain(rng, 10)
+    cs = ConstraintSet([DistanceConstraint(i, i + 1, 1.2 * D) for i in range(9)])
+    mobility = RPY(A, ETA)
+    f = rng.normal(size=x0.shape)
+    dt = 2.0 / mobility.stokes_mobility  # a displacement of about one bead radius
+    kw = dict(tolerance=1e-10, max_iterations=40)
+    with pytest.raises((ConvergenceError, ConstraintGeometryError)):
+        dynamics.advance(x0, lambda y: f, mobility, cs, dt, max_halvings=0, **kw)
+    x, report = dynamics.advance(x0, lambda y: f, mobility, cs, dt, max_halvings=6, **kw)
+    assert report.halvings >= 1 and report.n_substeps >= 2
+    assert cs.residuals(x).max() < 1e-10

@@ -118,7 +118,7 @@ def test_rigid_body_limit(body, wall, rng, platform):
     exact = rigid_body_velocity(mobility, x, forces)
     scale = np.abs(exact).max()
     dt = 1e-6 / scale
-    for solver in ("hshake", "coupled", "direct_correction"):
+    for solver in ("hshake", "coupled", "newton", "direct_correction"):
         u = _one_step_velocity(mobility, x, forces, constraints, solver, dt)
         assert np.abs(u - exact).max() < 1e-6 * scale, solver
     u_star = _one_step_velocity(mobility, x, forces, constraints, "shake_star", dt)
@@ -146,7 +146,7 @@ def test_flexible_chain_projection(wall, rng, platform):
     exact = projected_velocity(mobility, x, forces, ConstraintSet(cons))
     scale = np.abs(exact).max()
     dt = 1e-6 / scale
-    for solver in ("hshake", "coupled", "direct_correction"):
+    for solver in ("hshake", "coupled", "newton", "direct_correction"):
         u = _one_step_velocity(mobility, x, forces, cons, solver, dt)
         assert np.abs(u - exact).max() < 1e-6 * scale, solver
 

@@ -24,10 +24,10 @@ def test_observed_orders(scene):
     x, fn, mob, cs, t_end = scene()
     res = observed_orders(x, fn, mob, cs, t_end, [8, 16, 32],
                           [("euler", "hshake"), ("rk4", "hshake"),
-                           ("rk4", "direct_correction")], reference_steps=256)
+                           ("rk4_projected", "hshake")], reference_steps=256)
     _, euler = res[("euler", "hshake")]
     _, rk4 = res[("rk4", "hshake")]
-    _, projected = res[("rk4", "direct_correction")]
+    _, projected = res[("rk4_projected", "hshake")]
     assert np.all(np.abs(euler - 1.0) < 0.1)
     assert np.all(np.abs(rk4 - 1.0) < 0.1)  # first order: the t0 correction dominates
     assert projected[0] > 3.7
