@@ -35,7 +35,6 @@ particles and chains", Phys. Rev. E 69, 011406 (2004).
 
 from __future__ import annotations
 
-import importlib
 import itertools
 import math
 import operator
@@ -60,7 +59,6 @@ __all__ = [
     "TorsionConstraint",
     "ConstraintSet",
     "constraint_kernels",
-    "KERNEL_NAMES",
     "wrap_angle",
     "add_angle_constraint",
     "add_torsion_constraint",
@@ -75,14 +73,6 @@ DISTANCE = _ref.DISTANCE
 ANGLE = _ref.ANGLE
 TORSION = _ref.TORSION
 KIND_NAMES = ("distance", "angle", "torsion")
-
-#: Names of the kernels a platform provides for constraints.
-KERNEL_NAMES = (
-    "constraint_values",
-    "constraint_gradients",
-    "constraint_singularities",
-    "stage_one_sweep",
-)
 
 # relative tolerance on target values when comparing or checking consistency
 _TARGET_RTOL = 1e-9
@@ -104,21 +94,14 @@ def wrap_angle(angle):
 
 
 def constraint_kernels(platform=None):
-    """The module holding the constraint kernels of ``platform``.
-
-    Returns the platform module itself when it exports :data:`KERNEL_NAMES`;
-    otherwise (a platform whose package does not re-export them yet) its
-    ``constraints`` submodule.
+    """The platform module holding the constraint kernels of ``platform``.
 
     Parameters
     ----------
     platform : {"reference", "cpu"}, a platform module, or None
         ``None`` picks the fastest platform that loads.
     """
-    module = get_platform(platform)
-    if all(getattr(module, name, None) is not None for name in KERNEL_NAMES):
-        return module
-    return importlib.import_module(module.__name__ + ".constraints")
+    return get_platform(platform)
 
 
 # --------------------------------------------------------------------------

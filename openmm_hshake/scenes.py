@@ -43,6 +43,9 @@ class SceneSetup:
         The paper's run length.
     groups : dict
         Named bead index groups (particles) for the analysis.
+    parameters : dict
+        Scene-specific physical parameters as Quantities (e.g. the friction
+        chain's height H and length L); empty for most scenes.
     """
 
     name: str
@@ -54,6 +57,7 @@ class SceneSetup:
     tolerance: float
     n_steps: int
     groups: dict = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)
 
 
 def _mobility(kind, platform, wall_z=0.0):
@@ -121,7 +125,47 @@ def dimer_wall(mobility="rpy_wall", platform=None, tilt_deg=4.0):
                       {"dimer": idx})
 
 
-SCENES = {"chain32": chain32, "sedimenting-pair": sedimenting_pair, "dimer-wall": dimer_wall}
+def friction_chain(mobility="rpy_wall", platform=None, n_beads=5, height_over_length=10.0,
+                   height=None):
+    """Sec. IV D (Table V): a straight chain pushed parallel to a distant wall.
+
+    N spheres at centre spacing 1.1 D along x, N − 1 distance constraints,
+    F_s x̂ on every sphere, centre line at height H = 10 L above the wall
+    (L = N D + 0.1 D (N − 1)), RK4, δt = 1e-4 s, χ = 1e-10.  The normalised
+    friction C = N F_s / (3πηD U_x) (Eq. 63) from the run's mean U_x is to
+    be compared with Eq. 62 (:func:`openmm_hshake.analysis.friction_eq62`).
+
+    Parameters
+    ----------
+    mobility : {"rpy_wall", "rpy", "free_draining"}
+        Default ``"rpy_wall"`` (wall at z = 0); ``"rpy"`` drops the wall.
+    platform : {"reference", "cpu"} or None
+        Kernel platform of the mobility.
+    n_beads : int
+        N (Table V: 5 … 100).
+    height_over_length : float
+        H / L; 10 for Table V.  Ignored when ``height`` is given.
+    height : openmm.unit.Quantity or None
+        Height H of the chain's centre line above the wall; e.g.
+        (0.5 + 1e-6) D for Table IV.
+    """
+    bond = 1.1 * DIAMETER
+    particle = builders.chain(n_beads, DIAMETER, bond, shape="straight")
+    length = n_beads * DIAMETER + 0.1 * DIAMETER * (n_beads - 1)
+    if height is None:
+        height = height_over_length * length
+    scene = builders.Scene(particle.bead_radius)
+    idx = scene.add(particle, center=(0.0, 0.0, height.value_in_unit(u.nanometer)))
+    scene.add_gravity(SEDIMENTATION_FORCE, direction=(1.0, 0.0, 0.0))
+    return SceneSetup("friction-chain", friction_chain.__doc__.strip().splitlines()[0], scene,
+                      _mobility(mobility, platform), 1e-4 * u.second, "rk4", 1e-10, 100,
+                      {"chain": idx},
+                      {"n_beads": n_beads, "bond_length": bond, "length": length,
+                       "height": height, "force_per_bead": SEDIMENTATION_FORCE})
+
+
+SCENES = {"chain32": chain32, "sedimenting-pair": sedimenting_pair, "dimer-wall": dimer_wall,
+          "friction-chain": friction_chain}
 
 
 def make_scene(name, **kwargs):

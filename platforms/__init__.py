@@ -19,6 +19,7 @@ from __future__ import annotations
 import importlib
 
 from ..errors import PlatformNotAvailableError
+from ._kernel import check_platform
 
 __all__ = ["get_platform", "available_platforms", "platform_load_failures", "PLATFORM_ORDER"]
 
@@ -39,7 +40,7 @@ def _load(name):
     if name in _failures:
         return None
     try:
-        module = importlib.import_module(_PLATFORMS[name])
+        module = check_platform(importlib.import_module(_PLATFORMS[name]))
     except Exception as exc:  # an optional dependency may be missing or broken
         _failures[name] = f"{type(exc).__name__}: {exc}"
         return None

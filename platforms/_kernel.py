@@ -18,11 +18,33 @@ Mobility kernels
 ``mobility_pair_blocks(x, a, eta, model, i, j) -> ndarray``
     The 3×3 UF blocks μ_ij for the index arrays ``i`` and ``j`` (shape
     ``(m, 3, 3)``); ``i == j`` gives self blocks.
+
+Constraint kernels
+------------------
+``kinds`` (l,) int64 (0 distance, 1 angle, 2 torsion), ``indices`` (l, 4)
+int64 padded with -1, ``targets`` (l,) float64 (d in nm, angles in rad).
+
+``constraint_values(x, kinds, indices, targets) -> (l,)``
+    σ_k of Kutteh (2004), Eqs. 40, 43, 46.
+``constraint_gradients(x, kinds, indices, targets) -> (l, 4, 3)``
+    ∇σ_k for each particle slot (Wilson vectors); NaN rows where singular.
+``constraint_singularities(x, kinds, indices, targets) -> (l,)``
+    0 where regular, else a code of
+    :mod:`openmm_hshake.platforms.reference.constraints`.
+``stage_one_sweep(x, kinds, indices, targets, g, tol, gamma) -> int``
+    HSHAKE stage I (Eqs. 26, 29) in place on ``x``: the number of
+    constraints found out of tolerance, or −(k+1) if constraint k is
+    singular.
+
+To add a platform, write a module exporting these names and
+``PLATFORM_NAME``, register it in ``platforms/__init__.py`` and run the
+cross-platform tests (``tests/unit/test_cpu_platform.py`` shows the pattern).
 """
 
 MODELS = ("free_draining", "rpy", "rpy_wall")
 
-REQUIRED = ("mobility_matrix", "mobility_apply", "mobility_pair_blocks")
+REQUIRED = ("mobility_matrix", "mobility_apply", "mobility_pair_blocks", "constraint_values",
+            "constraint_gradients", "constraint_singularities", "stage_one_sweep")
 
 
 def check_platform(module):
