@@ -307,6 +307,10 @@ def rpy_mobility_functions(s, platform):
 # ===========================================================================
 # printing
 # ===========================================================================
+class Quoted(str):
+    """A number quoted from the paper: printed exactly as read, written to JSON as a float."""
+
+
 def _fmt(v):
     if isinstance(v, str):
         return v
@@ -321,6 +325,8 @@ def _fmt(v):
 
 
 def _jsonable(v):
+    if isinstance(v, Quoted):
+        return float(v)
     if isinstance(v, (np.floating, float)):
         v = float(v)
         return v if math.isfinite(v) else None
@@ -464,11 +470,14 @@ def two_spheres(table_path, platform):
         ["X11C-X12C vs Jeffery (wall, h = s'/2)", "s' >= 2.025", float(np.max(np.abs(rel_jef[~near]))) * 100],
         ["X11C-X12C vs Jeffery (wall, h = s'/2)", "s' <= 2.02", float(np.max(np.abs(rel_jef[near]))) * 100],
     ]
-    for name in ("x11a", "y11a", "y12a", "x12a"):
-        rows.append([f"|{name} exact/RPY - 1| at s' = {s[-1]:g}", "", 100 * abs(exact[name][-1] / rpy[name][-1] - 1)])
+    for name in ("x11a", "x12a", "y11a", "y12a"):
+        rows.append([f"{name}: RPY err % (signed) at s' = {s[-1]:g}", "", pct(rpy[name][-1], exact[name][-1])])
+    flat = (s >= 2.0005 - 1e-12) & near
     notes = [f"Stimson-Jeffery λ at s' = {s[0]:g}: {sj[0]:.6f}, table X11A+X12A: {tab[0]:.6f}",
-             "rows s' <= 2.02 come from the table's near-field asymptotic forms; they reproduce the",
-             "  Stimson-Jeffery sum only to the % shown (the asymptotic forms drop terms of order ξ = s' - 2)"]
+             f"rows s' <= 2.02: table X11A+X12A stays within {tab[flat].min():.7f}..{tab[flat].max():.7f} for "
+             f"s' = 2.0005..2.02 while Stimson-Jeffery rises from {sj[flat][0]:.6f} to {sj[flat][-1]:.6f};",
+             "  these rows behave like near-field asymptotic forms that drop the terms vanishing with ξ = s' - 2",
+             "  (the README places the switch to the Lamb-solution code at s' = 2.01)"]
     for name, (p, last, c0, known) in fits.items():
         notes.append(f"(exact - RPY) s'^{p} for {name}: {last:.4f} at s' = {s[-1]:g}, extrapolated to s' -> inf "
                      f"(quadratic fit in s'^-2, s' in [3, 4.5]): {c0:.4f}; far-field coefficient {known:.4f}")
@@ -505,23 +514,23 @@ def two_spheres(table_path, platform):
 # 3. chains, Kutteh (2004) Tables IV and V
 # ===========================================================================
 #: OCR reading of Table V (H = 10 L): N, C [Eq. 63], Eq. 62, Eq. 58, C*, U_x (D/s).
-PAPER_TABLE_V = (
-    (5, 2.0840, 2.0840, 2.0840, 2.0494, 1.3062),
-    (10, 3.116, 3.116, 3.116, 3.0270, 1.747),
-    (15, 4.0348, 4.0348, 4.0348, 3.9064, 2.0240),
-    (20, 4.890, 4.890, 4.890, 4.733, 2.227),
-    (25, 5.7025, 5.7025, 5.7025, 5.524, 2.387),
-    (30, 6.484, 6.484, 6.484, 6.288, 2.519),
-)
+PAPER_TABLE_V = tuple(tuple(Quoted(x) for x in row.split()) for row in """
+5   2.0840  2.0840  2.0840  2.0494  1.3062
+10  3.116   3.116   3.116   3.0270  1.747
+15  4.0348  4.0348  4.0348  3.9064  2.0240
+20  4.890   4.890   4.890   4.733   2.227
+25  5.7025  5.7025  5.7025  5.524   2.387
+30  6.484   6.484   6.484   6.288   2.519
+""".strip().splitlines())
 #: OCR reading of Table IV (H = (0.5 + 1e-6) D): N, C [Eq. 63], Eq. 62, Eq. 58, C*, <Ω_y> (rad/s), U_x (D/s).
-PAPER_TABLE_IV = (
-    (5, 33.616, 33.616, 35.549, 33.515, 0.0361, 0.0810),
-    (10, 65.964, 65.964, 69.972, 65.8078, 0.0374, 0.0825),
-    (15, 98.295, 98.295, 104.381, 98.119, 0.0378, 0.0831),
-    (20, 130.6209, 130.6209, 138.786, 130.435, 0.0380, 0.0834),
-    (25, 162.944, 162.944, 173.189, 162.753, 0.0382, 0.0835),
-    (30, 195.266, 195.266, 207.591, 195.0707, 0.0383, 0.0836),
-)
+PAPER_TABLE_IV = tuple(tuple(Quoted(x) for x in row.split()) for row in """
+5   33.616    33.616    35.549   33.515    0.0361  0.0810
+10  65.964    65.964    69.972   65.8078   0.0374  0.0825
+15  98.295    98.295    104.381  98.119    0.0378  0.0831
+20  130.6209  130.6209  138.786  130.435   0.0380  0.0834
+25  162.944   162.944   173.189  162.753   0.0382  0.0835
+30  195.266   195.266   207.591  195.0707  0.0383  0.0836
+""".strip().splitlines())
 #: Sec. IV: D = 1 µm, η = 1e-3 Pa·s, sedimentation force F_s per sphere.
 D_SI, ETA_SI, FS_SI = 1e-6, 1e-3, 5.1313e-15
 
@@ -558,15 +567,17 @@ def chains(platform):
     out = {"V": [], "IV": []}
 
     rows = []
-    for n, c63, c62, c58, cstar, ux in PAPER_TABLE_V:
+    for row in PAPER_TABLE_V:
+        n, (c63, c62, c58, cstar, ux) = int(row[0]), row[1:]
         length = n + 0.1 * (n - 1)
         h = 10.0 * length
         c_free = friction_eq62(free, chain_positions(n, 0.0))
         c_wall = friction_eq62(wall, chain_positions(n, h))
         c58_wall = friction_eq58(wall, chain_positions(n, h))
-        out["V"].append((n, c62, c_free, c_wall, c58_wall))
-        rows.append([n, length, c62, ux, implied_ux(n, c62), c_free, pct(c_free, c62),
-                     c_wall, pct(c_wall, c62), c58_wall, pct(c58_wall, c58)])
+        p62, p58 = float(c62), float(c58)
+        out["V"].append((n, p62, c_free, c_wall, c58_wall))
+        rows.append([n, length, c62, ux, implied_ux(n, p62), c_free, pct(c_free, p62),
+                     c_wall, pct(c_wall, p62), c58_wall, pct(c58_wall, p58)])
     # N = 2 at the same spacing (s' = 2.2) is the Stimson–Jeffery problem: exact C = 2 (X11A + X12A)
     c2_exact = 2.0 * stimson_jeffery(2.2)
     c2_rpy = friction_eq62(free, chain_positions(2, 0.0))
@@ -584,23 +595,30 @@ def chains(platform):
 
     rows = []
     h = 0.5 + 1e-6
-    for n, c63, c62, c58, cstar, spin, ux in PAPER_TABLE_IV:
+    for row in PAPER_TABLE_IV:
+        n, (c63, c62, c58, cstar, spin, ux) = int(row[0]), row[1:]
         pos = chain_positions(n, h)
         c_wall = friction_eq62(wall, pos)
         c58_wall = friction_eq58(wall, pos)
         w = mean_spin(wall, pos, c_wall)
-        out["IV"].append((n, c62, c_wall, c58, c58_wall))
-        rows.append([n, c62, ux, implied_ux(n, c62), c_wall, pct(c_wall, c62), c58, c58_wall,
-                     pct(c58_wall, c58), spin, abs(w), implied_ux(n, c_wall)])
+        p62, p58 = float(c62), float(c58)
+        out["IV"].append((n, p62, c_wall, p58, c58_wall))
+        rows.append([n, c62, ux, implied_ux(n, p62), c_wall, pct(c_wall, p62), c58, c58_wall,
+                     pct(c58_wall, p58), spin, abs(w), implied_ux(n, c_wall),
+                     0.5 * float(spin) / float(ux), 0.5 * abs(w) / implied_ux(n, c_wall),
+                     n * gcb_parallel_friction(2.0 * (h - 0.5))])
     emit("chain_table_iv",
          "chain friction C, spacing 1.1 D, H = (0.5 + 1e-6) D: RPB vs Kutteh Table IV",
          ["N", "paper C", "paper U_x", "U_x from C", "RPB C", "diff %", "paper Eq.58", "RPB Eq.58", "diff %",
-          "paper |<Ω_y>|", "RPB |<Ω_y>|", "RPB U_x"],
+          "paper |<Ω_y>|", "RPB |<Ω_y>|", "RPB U_x", "paper Ωa/U", "RPB Ωa/U", "N·F*_GCB"],
          rows,
          ["paper C: Table IV, Eq. (62) column (equal to its Eq. (63) column); OCR-read, see the doc",
           "gap to the wall 1e-6 D = 2e-6 a: lubrication dominates the paper's values; RPB has none",
           "RPB <Ω_y>, U_x: torque-free spheres translating rigidly along x with the Eq. 62 forces (rad/s, D/s);",
-          "  magnitudes only, the paper's sign convention for Ω_y is not stated in the OCR text"])
+          "  magnitudes only, the paper's sign convention for Ω_y is not stated in the OCR text;",
+          "  Ωa/U = |<Ω_y>| a / U_x compares the spin independently of the friction (a = D/2)",
+          "N·F*_GCB: N times the Goldman-Cox-Brenner friction of one isolated non-rotating sphere at this gap",
+          "  (no interaction between the spheres), for scale against the paper's Eq. 58 column"])
     return out
 
 

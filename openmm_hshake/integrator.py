@@ -284,6 +284,10 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
             cs = constraints_module.ConstraintSet(
                 [type(c)(*(int(remap[p]) for p in c.particles), c.target) for c in cs],
                 len(mobile))
+        if len(cs):
+            # impossible or redundant constraint sets fail here, before any step
+            x = context.getState(getPositions=True).getPositions(asNumpy=True)
+            cs.validate(np.asarray(x.value_in_unit(u.nanometer))[mobile])
         mirror = context.getPlatform().getName() not in ("Reference", "CPU")
         self._scene = {"n": n, "mobile": mobile, "all_mobile": len(mobile) == n,
                        "constraints": cs, "groups": groups, "mirror": mirror,

@@ -28,9 +28,9 @@ class _Printable:
         parts = []
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, np.ndarray):
-                value = f"array(shape={value.shape})"
-            parts.append(f"{f.name:>22}: {value!r}")
+            text = f"array(shape={value.shape})" if isinstance(value, np.ndarray) \
+                else repr(value)
+            parts.append(f"{f.name:>22}: " + text.replace("\n", "\n" + " " * 24))
         return f"{type(self).__name__}(\n" + "\n".join(parts) + "\n)"
 
 

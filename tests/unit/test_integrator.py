@@ -11,8 +11,9 @@ import openmm.unit as u
 import pytest
 
 from openmm_hshake.constraints import add_angle_constraint, constraints_from_system
-from openmm_hshake.errors import (ConvergenceError, NonFiniteForceError,
-                                  UnsupportedForceError, WallPenetrationError)
+from openmm_hshake.errors import (ConstraintGeometryError, ConvergenceError,
+                                  NonFiniteForceError, UnsupportedForceError,
+                                  WallPenetrationError)
 from openmm_hshake.integrator import HSHAKEIntegrator, restore_integrator
 from openmm_hshake.mobility import RPY, RPYWall
 
@@ -268,3 +269,14 @@ def test_failed_step_keeps_last_good_state_wall():
     with pytest.raises(WallPenetrationError, match="bead"):
         sim.step(1)
     _assert_same_state(_state(sim), before)
+
+
+def test_impossible_constraint_set_is_rejected_before_the_first_step():
+    system, topology, x = chain_system(n=3, angle=False)
+    system.addConstraint(0, 2, 5.0 * D)  # violates the triangle inequality with 1.1 D bonds
+    integrator = HSHAKEIntegrator(0.01 * u.second, RPY(RADIUS * u.nanometer, WATER))
+    context = mm.Context(system, integrator, mm.Platform.getPlatformByName("Reference"))
+    context.setPositions(x)
+    with pytest.raises(ConstraintGeometryError, match="triangle"):
+        integrator.step(1)
+    assert context.getStepCount() == 0
