@@ -577,7 +577,7 @@ def chains(platform):
         p62, p58 = float(c62), float(c58)
         out["V"].append((n, p62, c_free, c_wall, c58_wall))
         rows.append([n, length, c62, ux, implied_ux(n, p62), c_free, pct(c_free, p62),
-                     c_wall, pct(c_wall, p62), c58_wall, pct(c58_wall, p58)])
+                     c_wall, pct(c_wall, p62), pct(c_wall, c_free), c58_wall, pct(c58_wall, p58)])
     # N = 2 at the same spacing (s' = 2.2) is the Stimson–Jeffery problem: exact C = 2 (X11A + X12A)
     c2_exact = 2.0 * stimson_jeffery(2.2)
     c2_rpy = friction_eq62(free, chain_positions(2, 0.0))
@@ -585,7 +585,7 @@ def chains(platform):
     emit("chain_table_v",
          "chain friction C (Eq. 62), spacing 1.1 D, H = 10 L: RPY / RPB vs Kutteh Table V",
          ["N", "L/D", "paper C", "paper U_x", "U_x from C", "RPY C", "diff %", "RPB C", "diff %",
-          "RPB C Eq.58", "diff % (vs paper Eq.58)"],
+          "RPB vs RPY %", "RPB C Eq.58", "diff % (vs paper Eq.58)"],
          rows,
          ["paper C: Table V, Eq. (62) column (equal to its Eq. (63) and Eq. (58) columns); OCR-read, see the doc",
           "U_x from C = N F_s / (3πηD C) with F_s = 5.1313e-15 N, η = 1e-3 Pa s, D = 1 µm: a check of the OCR reading",

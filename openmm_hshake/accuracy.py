@@ -1,18 +1,66 @@
-"""Observed order of accuracy of scheme + solver combinations.
+"""Accuracy of scheme + solver combinations, and what it costs in run time.
 
-The global error at a fixed end time is measured against a reference run of
-the same scene with a much smaller time step, and the observed order is the
-slope of log(error) against log(δt).  Used by the tests and by
-``benchmarks/bench_order.py``.
+Two levels:
+
+* :func:`integrate` and :func:`observed_orders` — the bare order-of-accuracy
+  measurement on arrays (used by the tests and ``benchmarks/bench_order.py``);
+* :func:`error_vs_time` — the study a user asks for ("error against run
+  time"): every (scheme, solver, δt, tolerance) of a grid runs a scene from
+  the same initial positions to ``t_end``, and the result, an
+  :class:`ErrorStudy`, holds the RMS bead-position error against a converged
+  reference run, the error in the scene's observable, the wall-clock time,
+  mobility products, kernel calls, force evaluations and solver iterations
+  per step.  It writes a CSV (:meth:`ErrorStudy.to_csv`), a log–log plot of
+  error against wall time with the Pareto front (:meth:`ErrorStudy.plot`),
+  and the observed orders (:meth:`ErrorStudy.orders`).
+
+How the runs are timed
+----------------------
+Each run is a plain loop of :func:`openmm_hshake.dynamics.step` calls.  The
+forces come from the scene's OpenMM ``System`` through an ``openmm.Context``
+(with a ``VerletIntegrator`` that never steps) on OpenMM's ``Reference``
+platform: ``setPositions`` and ``getState(getForces=True, groups=...)`` with
+the groups :class:`~openmm_hshake.integrator.HSHAKEIntegrator` evaluates
+(every group except those holding the angle/torsion constraint carriers).
+The wall time is ``time.perf_counter`` around the whole loop, so it includes
+the OpenMM force evaluations, the mobility products, the constraint solve
+and the Python overhead — what a run of the integrator costs, less its
+position write-back.  One untimed step of each combination runs first (numba
+compilation).  The ``Reference`` platform is used because it computes in
+double precision: OpenMM's ``CPU`` platform evaluates forces in single
+precision, which would put a floor of ~1e-7 (relative) under every error
+measured here.
+
+Reference run
+-------------
+By default ``rk4_projected`` + ``hshake`` at δt_ref = min(δt)/8 and
+tolerance min(min(tolerances), 1e-12).  Its own error is estimated by
+Richardson extrapolation from a second run at 2 δt_ref:
+‖r(δt_ref) − r(2δt_ref)‖ / (2^p − 1) with p = 4 for ``rk4_projected`` (1
+otherwise).  Errors below 10× that estimate (or below the round-off floor
+10 ε max|x0|/D) are flagged as not resolved and left out of the fitted
+orders.
 """
 
 from __future__ import annotations
 
+import csv
+import json
+import math
+import os
+import platform as _pyplatform
+import statistics
+import time
+from dataclasses import dataclass, field
+
 import numpy as np
 
-from . import dynamics
+from . import analysis, dynamics, units
+from .errors import HSHAKEError
 
-__all__ = ["integrate", "observed_orders"]
+__all__ = ["integrate", "observed_orders", "Problem", "ReferenceRun", "ErrorStudy",
+           "PROBLEMS", "make_problem", "problem_from_setup", "openmm_force_function",
+           "compute_reference", "error_vs_time", "pareto_mask", "rpy_chain5"]
 
 
 def integrate(x0, force_fn, mobility, constraints, t_end, n_steps, scheme, solver,
@@ -60,3 +108,810 @@ def observed_orders(x0, force_fn, mobility, constraints, t_end, step_counts, com
         orders = np.log(errs[:-1] / errs[1:]) / np.log(ks[1:] / ks[:-1])
         out[(scheme, solver)] = (errs, orders)
     return out
+
+
+# --------------------------------------------------------------------------
+# problems: what error_vs_time integrates
+
+
+@dataclass
+class Problem:
+    """Everything :func:`error_vs_time` needs to integrate one scene.
+
+    Attributes
+    ----------
+    name : str
+    description : str
+    x0 : (n_particles, 3) ndarray
+        Initial positions in the force function's length unit (nm for the
+        OpenMM scenes).
+    force_fn : callable
+        ``force_fn(x) -> (n_particles, 3)`` forces.
+    mobility : MobilityModel
+    constraints : ConstraintSet
+    time_factor : float
+        Internal time units per user time unit: 1e12 for the OpenMM scenes
+        (timesteps are given in seconds, integrated in ps), 1 when
+        dimensionless.
+    time_unit : str
+        Name of the user time unit (``"s"``, or ``"1"`` when dimensionless).
+    length_scale : float
+        The bead diameter D in position units: errors are reported in D.
+    observable : callable or None
+        ``observable(frames, times) -> (n_frames,)`` with ``frames`` of shape
+        ``(n_frames, n_particles, 3)`` at ``times`` (user units, > 0); the
+        scene's physical observable.
+    observable_name : str
+    observable_relative : bool
+        Report the observable's error relative to the reference value (True)
+        or absolute (False, e.g. for an angle).
+    force_backend : str
+        How the forces are computed (for the record).
+    paper_timestep : float or None
+        The paper's δt in user units.
+    """
+
+    name: str
+    description: str
+    x0: np.ndarray
+    force_fn: object
+    mobility: object
+    constraints: object
+    time_factor: float = 1.0
+    time_unit: str = "1"
+    length_scale: float = 1.0
+    observable: object = None
+    observable_name: str = ""
+    observable_relative: bool = True
+    force_backend: str = "python"
+    paper_timestep: float | None = None
+
+
+def openmm_force_function(system, platform="Reference", properties=None):
+    """``force_fn(x) -> F`` from an OpenMM System, as the integrator evaluates it.
+
+    A Context with a ``VerletIntegrator`` (never stepped) evaluates the
+    forces of every force group except those of the constraint carriers
+    (:func:`openmm_hshake.constraints.carrier_force_groups`), exactly the
+    groups :class:`~openmm_hshake.integrator.HSHAKEIntegrator` uses.
+
+    Parameters
+    ----------
+    system : openmm.System
+    platform : str
+        OpenMM platform name; ``"Reference"`` (double precision) by default.
+    properties : dict, optional
+        Platform properties.
+
+    Returns
+    -------
+    callable
+        Positions (n, 3) in nm to forces (n, 3) in kJ/mol/nm, float64.  Its
+        ``context`` attribute is the Context (kept alive with it).
+    """
+    import openmm
+    import openmm.unit as u
+
+    from .constraints import carrier_force_groups
+
+    groups = set(range(32)) - set(carrier_force_groups(system))
+    context = openmm.Context(system, openmm.VerletIntegrator(1.0 * u.femtosecond),
+                             openmm.Platform.getPlatformByName(platform), properties or {})
+
+    def force_fn(x):
+        context.setPositions(x)
+        state = context.getState(getForces=True, groups=groups)
+        return np.array(state.getForces(asNumpy=True).value_in_unit(units.FORCE),
+                        dtype=np.float64)
+
+    force_fn.context = context
+    return force_fn
+
+
+def _scene_observable(setup, x0, force_fn):
+    """(observable, name, relative) for a :class:`~openmm_hshake.scenes.SceneSetup`."""
+    import openmm.unit as u
+
+    dia = 2.0 * setup.mobility.radius.value_in_unit(u.nanometer)
+    if setup.name == "sedimenting-pair":
+        (_, ia), (_, ib) = list(setup.groups.items())[:2]
+        template = setup.scene.template(list(setup.groups)[0])
+        a = template.analytical_properties["major_semi_axis"].value_in_unit(u.nanometer)
+        return (lambda frames, times: analysis.pair_separation(frames, ia, ib, scale=a),
+                "R/a", True)
+    if setup.name == "friction-chain":
+        idx = setup.groups["chain"]
+        f_total = float(force_fn(x0)[idx, 0].sum())  # constant forces: N F_s
+        eta = setup.mobility.viscosity.value_in_unit(units.VISCOSITY)
+        com0 = x0[idx, 0].mean()
+
+        def friction(frames, times):
+            ux = (frames[:, idx, 0].mean(axis=1) - com0) / (np.asarray(times) * 1e12)
+            return np.atleast_1d(analysis.friction_eq63(f_total, ux, eta, dia))
+        return friction, "C (Eq. 63, mean U_x)", True
+    if setup.name == "dimer-wall":
+        idx = setup.groups["dimer"]
+        return (lambda frames, times: np.degrees(analysis.orientation_angle(frames, idx)),
+                "Q (deg)", False)
+    idx = next(iter(setup.groups.values())) if setup.groups else None
+    return (lambda frames, times: np.linalg.norm(analysis.end_to_end(frames, idx), axis=1) / dia,
+            "end-to-end distance / D", True)
+
+
+def problem_from_setup(setup, openmm_platform="Reference"):
+    """A :class:`Problem` from a :class:`~openmm_hshake.scenes.SceneSetup`.
+
+    Mass-0 particles are not supported here (the scenes have none).
+    """
+    import openmm.unit as u
+
+    system = setup.scene.system
+    for i in range(system.getNumParticles()):
+        if system.getParticleMass(i).value_in_unit(u.dalton) == 0:
+            raise ValueError("error_vs_time does not support mass-0 particles")
+    x0 = np.array(setup.scene.positions.value_in_unit(u.nanometer), dtype=np.float64)
+    force_fn = openmm_force_function(system, openmm_platform)
+    obs, name, relative = _scene_observable(setup, x0, force_fn)
+    return Problem(setup.name, setup.description, x0, force_fn, setup.mobility,
+                   setup.scene.constraints, time_factor=1e12, time_unit="s",
+                   length_scale=2.0 * setup.mobility.radius.value_in_unit(u.nanometer),
+                   observable=obs, observable_name=name, observable_relative=relative,
+                   force_backend=f"OpenMM {openmm_platform} Context",
+                   paper_timestep=setup.timestep.value_in_unit(u.second))
+
+
+def rpy_chain5(**_ignored):
+    """Dimensionless 5-bead flexible chain in unbounded RPY (a = η = 1).
+
+    The scene of ``benchmarks/bench_order.py``: a random chain of bond 2.4,
+    constant O(1) forces (1 along x on every bead, 2 along y on the first,
+    −1.5 along z on the last), four distance constraints.  Time and length
+    are dimensionless; D = 2a = 2.
+    """
+    from .constraints import ConstraintSet, DistanceConstraint
+    from .mobility import RPY
+
+    rng = np.random.default_rng(3)
+    n, d = 5, 2.4
+    x = np.zeros((n, 3))
+    for i in range(1, n):
+        s = rng.normal(size=3)
+        x[i] = x[i - 1] + d * s / np.linalg.norm(s)
+    cs = ConstraintSet([DistanceConstraint(i, i + 1, d) for i in range(n - 1)])
+    f = np.zeros((n, 3))
+    f[:, 0] = 1.0
+    f[0, 1] = 2.0
+    f[-1, 2] = -1.5
+    return Problem("rpy-chain5", rpy_chain5.__doc__.strip().splitlines()[0], x,
+                   lambda y: f, RPY(1.0, 1.0), cs, length_scale=2.0,
+                   observable=lambda frames, times: np.linalg.norm(
+                       frames[:, -1] - frames[:, 0], axis=1) / 2.0,
+                   observable_name="end-to-end distance / D", force_backend="constant array")
+
+
+#: Problems that are not OpenMM scenes (dimensionless test cases).
+PROBLEMS = {"rpy-chain5": rpy_chain5}
+
+
+def make_problem(scene, openmm_platform="Reference", **scene_kwargs):
+    """A :class:`Problem` from a scene name, a SceneSetup or a Problem."""
+    from . import scenes
+
+    if isinstance(scene, Problem):
+        return scene
+    if isinstance(scene, scenes.SceneSetup):
+        return problem_from_setup(scene, openmm_platform)
+    if scene in PROBLEMS:
+        return PROBLEMS[scene](**scene_kwargs)
+    if scene in scenes.SCENES:
+        return problem_from_setup(scenes.make_scene(scene, **scene_kwargs), openmm_platform)
+    raise ValueError(f"unknown scene {scene!r}; choose one of "
+                     f"{sorted(scenes.SCENES) + sorted(PROBLEMS)}")
+
+
+# --------------------------------------------------------------------------
+# one run
+
+
+def _steps(t_end, dt, what="t_end"):
+    k = t_end / dt
+    n = int(round(k))
+    if n < 1 or abs(k - n) > 1e-6 * max(1.0, k):
+        raise ValueError(f"{what} = {t_end!r} is not an integer multiple of the time step "
+                         f"{dt!r}")
+    return n
+
+
+class _RunAborted(Exception):
+    pass
+
+
+def _run(problem, scheme, solver, dt, tolerance, t_end, sample_times, max_iterations,
+         time_limit=None):
+    """One run; returns (frames at the sample times, statistics dict)."""
+    n_steps = _steps(t_end, dt)
+    sample_steps = [_steps(t, dt, "sample time") for t in sample_times]
+    dt_int = dt * problem.time_factor
+    x = np.array(problem.x0, dtype=np.float64)
+    kw = dict(scheme=scheme, solver=solver, tolerance=tolerance,
+              max_iterations=max_iterations)
+    dynamics.step(x, problem.force_fn, problem.mobility, problem.constraints, dt_int, **kw)
+    frames = np.empty((len(sample_steps), *x.shape))
+    want = {k: j for j, k in enumerate(sample_steps)}
+    nit = nit_max = products = forces = 0
+    calls = {"apply": 0, "pair_blocks": 0, "matrix": 0, "stage_one_sweep": 0}
+    residual = 0.0
+    start = time.perf_counter()
+    for k in range(1, n_steps + 1):
+        x, rep = dynamics.step(x, problem.force_fn, problem.mobility, problem.constraints,
+                               dt_int, **kw)
+        nit += rep.solve.nit
+        nit_max = max(nit_max, rep.solve.nit)
+        products += rep.n_mobility_products
+        forces += rep.n_force_evaluations
+        for key in calls:
+            calls[key] += rep.kernel_calls.get(key, 0)
+        residual = max(residual, rep.solve.residual)
+        if k in want:
+            frames[want[k]] = x
+        if time_limit is not None and k % 16 == 0 and time.perf_counter() - start > time_limit:
+            raise _RunAborted(f"aborted after {k} of {n_steps} steps: over the time limit "
+                              f"of {time_limit:g} s")
+    wall = time.perf_counter() - start
+    if not np.isfinite(x).all():
+        raise FloatingPointError("non-finite positions")
+    stats = {"n_steps": n_steps, "wall_time_s": wall,
+             "iterations_per_step": nit / n_steps, "max_iterations_step": nit_max,
+             "mobility_products_per_step": products / n_steps,
+             "force_evaluations_per_step": forces / n_steps,
+             "max_residual": residual}
+    for key, value in calls.items():
+        stats[f"{key}_per_step"] = value / n_steps
+    return frames, stats
+
+
+def _rms(a, b, scale):
+    """RMS over beads of |r_a − r_b| per frame, in units of ``scale``."""
+    d = a - b
+    return np.sqrt(np.einsum("...ik,...ik->...", d, d) / d.shape[-2]) / scale
+
+
+# --------------------------------------------------------------------------
+# the reference
+
+
+@dataclass
+class ReferenceRun:
+    """The converged run errors are measured against.
+
+    Attributes
+    ----------
+    scheme, solver : str
+    timestep, tolerance, t_end : float
+    sample_times : (n_samples,) ndarray
+    frames : (n_samples, n_particles, 3) ndarray
+    observable : (n_samples,) ndarray
+    wall_time_s : float
+    error_estimate : (n_samples,) ndarray
+        Richardson estimate of the reference's own RMS error (units of D) at
+        each sample time; NaN when not estimated.
+    """
+
+    scheme: str
+    solver: str
+    timestep: float
+    tolerance: float
+    t_end: float
+    sample_times: np.ndarray
+    frames: np.ndarray
+    observable: np.ndarray
+    wall_time_s: float
+    error_estimate: np.ndarray
+    stats: dict = field(default_factory=dict)
+
+    def as_dict(self):
+        return {"scheme": self.scheme, "solver": self.solver, "timestep": self.timestep,
+                "tolerance": self.tolerance, "t_end": self.t_end,
+                "sample_times": self.sample_times.tolist(),
+                "observable": self.observable.tolist(), "wall_time_s": self.wall_time_s,
+                "error_estimate_D": self.error_estimate.tolist(), "stats": self.stats}
+
+
+def compute_reference(problem, t_end, sample_times, timestep, scheme="rk4_projected",
+                      solver="hshake", tolerance=1e-12, max_iterations=100000,
+                      estimate_error=True):
+    """Run the reference (and, optionally, a 2δt run for its error estimate)."""
+    sample_times = np.asarray(sample_times, dtype=float)
+    frames, stats = _run(problem, scheme, solver, timestep, tolerance, t_end, sample_times,
+                         max_iterations)
+    est = np.full(len(sample_times), np.nan)
+    if estimate_error:
+        try:
+            coarse, _ = _run(problem, scheme, solver, 2 * timestep, tolerance, t_end,
+                             sample_times, max_iterations)
+            p = 4 if scheme == "rk4_projected" else 1
+            est = _rms(coarse, frames, problem.length_scale) / (2 ** p - 1)
+        except ValueError:  # sample times not multiples of 2 δt_ref
+            pass
+    obs = (problem.observable(frames, sample_times) if problem.observable is not None
+           else np.full(len(sample_times), np.nan))
+    return ReferenceRun(scheme, solver, float(timestep), float(tolerance), float(t_end),
+                        sample_times, frames, np.asarray(obs, dtype=float),
+                        stats["wall_time_s"], est, stats)
+
+
+# --------------------------------------------------------------------------
+# the study
+
+
+def pareto_mask(cost, error):
+    """Boolean mask of the Pareto-optimal points (minimising cost and error).
+
+    A point is on the front when no point is at most as expensive and strictly
+    more accurate, or strictly cheaper and at most as inaccurate.  Exact
+    duplicates keep only one representative.  Non-finite points are never on
+    the front.
+    """
+    cost = np.asarray(cost, dtype=float)
+    error = np.asarray(error, dtype=float)
+    mask = np.zeros(len(cost), dtype=bool)
+    ok = np.flatnonzero(np.isfinite(cost) & np.isfinite(error))
+    order = ok[np.lexsort((error[ok], cost[ok]))]
+    best = math.inf
+    for i in order:  # increasing cost, then error: the front is where the error drops
+        if error[i] < best:
+            mask[i] = True
+            best = error[i]
+    return mask
+
+
+def _fmt(v, spec=".3g"):
+    if isinstance(v, (float, np.floating)):
+        return "nan" if not np.isfinite(v) else format(float(v), spec)
+    return str(v)
+
+
+class ErrorStudy:
+    """Result of :func:`error_vs_time`: one row per grid point.
+
+    Columns (see :attr:`columns`): ``scene, scheme, solver, timestep,
+    tolerance, n_steps, t_end, status`` (``"ok"`` or the failure), then the
+    errors — ``rms_error`` (RMS bead-position error at t_end, in bead
+    diameters D), ``rms_error_max`` (largest over the sample times),
+    ``rms_error_at_<t>`` per sample time, ``observable_name``,
+    ``observable``, ``observable_reference``, ``observable_error``
+    (relative, or absolute for angles) at t_end and its maximum over the
+    sample times ``observable_error_max`` — then the cost —
+    ``wall_time_s`` (wall-clock seconds of the run), ``wall_per_sim_time``
+    (seconds per simulated time unit), ``wall_per_step_ms``,
+    ``force_evaluations_per_step``, ``mobility_products_per_step`` (as
+    :class:`~openmm_hshake.results.StepReport` counts them),
+    ``apply_per_step``, ``pair_blocks_per_step``, ``matrix_per_step``
+    (mobility kernel calls), ``stage_one_sweep_per_step``,
+    ``iterations_per_step``, ``max_iterations_step``, ``max_residual`` —
+    and ``resolved`` (error above 10× the reference's error estimate) and
+    ``pareto`` (on the error-vs-wall-time front).  Times are in the problem's
+    time unit (seconds for the OpenMM scenes).
+    """
+
+    _BASE = ["scene", "scheme", "solver", "timestep", "tolerance", "n_steps", "t_end",
+             "status"]
+    _COST = ["wall_time_s", "wall_per_sim_time", "wall_per_step_ms",
+             "force_evaluations_per_step", "mobility_products_per_step", "apply_per_step",
+             "pair_blocks_per_step", "matrix_per_step", "stage_one_sweep_per_step",
+             "iterations_per_step", "max_iterations_step", "max_residual"]
+
+    def __init__(self, problem, rows, reference, sample_times, metadata):
+        self.problem_name = problem.name
+        self.observable_name = problem.observable_name
+        self.time_unit = problem.time_unit
+        self.rows = rows
+        self.reference = reference
+        self.sample_times = np.asarray(sample_times, dtype=float)
+        self.metadata = metadata
+        self._mark()
+
+    # -- derived columns ------------------------------------------------------
+    @property
+    def sample_columns(self):
+        return [f"rms_error_at_{t:.6g}" for t in self.sample_times]
+
+    @property
+    def columns(self):
+        return (self._BASE + ["rms_error", "rms_error_max"] + self.sample_columns
+                + ["observable_name", "observable", "observable_reference",
+                   "observable_error", "observable_error_max"]
+                + self._COST + ["resolved", "pareto"])
+
+    @property
+    def resolution(self):
+        """Smallest error (in D) the study resolves.
+
+        10× the reference's error estimate at t_end, but at least the
+        round-off floor 10 ε max|x0| / D.
+        """
+        est = self.reference.error_estimate[-1]
+        floor = 10 * np.finfo(float).eps * self.metadata.get("position_magnitude_D", 1.0)
+        return max(10.0 * est, floor) if np.isfinite(est) else floor
+
+    def _mark(self):
+        floor = self.resolution
+        for r in self.rows:
+            r["resolved"] = bool(np.isfinite(r["rms_error"]) and r["rms_error"] > floor)
+        mask = self.pareto_front()
+        for r, m in zip(self.rows, mask, strict=True):
+            r["pareto"] = bool(m)
+
+    def column(self, name):
+        """One column as an ndarray (float where possible)."""
+        values = [r.get(name) for r in self.rows]
+        try:
+            return np.array(values, dtype=float)
+        except (TypeError, ValueError):
+            return np.array(values, dtype=object)
+
+    def pareto_front(self, error="rms_error", cost="wall_time_s"):
+        """Boolean mask over :attr:`rows`: the non-dominated (cost, error) points."""
+        return pareto_mask(self.column(cost), self.column(error))
+
+    def orders(self, error="rms_error", resolved_only=True):
+        """Observed order of every (scheme, solver, tolerance) run at ≥ 2 time steps.
+
+        Parameters
+        ----------
+        error : str
+            Error column: ``"rms_error"`` (default) or ``"observable_error"``.
+        resolved_only : bool
+            Fit only errors above :attr:`resolution` (for ``rms_error``).
+
+        Returns
+        -------
+        dict
+            ``{(scheme, solver, tolerance): {"order": least-squares slope of
+            log error against log δt (NaN with fewer than 2 usable points),
+            "successive": slopes between consecutive δt (all finite points),
+            "timesteps": [...], "errors": [...], "n_fitted": int}}``.
+        """
+        groups = {}
+        for r in self.rows:
+            groups.setdefault((r["scheme"], r["solver"], r["tolerance"]), []).append(r)
+        out = {}
+        for key, rows in groups.items():
+            rows = sorted(rows, key=lambda r: r["timestep"])
+            if len({r["timestep"] for r in rows}) < 2:
+                continue
+            dts = np.array([r["timestep"] for r in rows])
+            errs = np.array([r[error] for r in rows], dtype=float)
+            good = np.isfinite(errs) & (errs > 0)
+            succ = []
+            for a, b in zip(range(len(rows) - 1), range(1, len(rows)), strict=True):
+                if good[a] and good[b]:
+                    succ.append(float(np.log(errs[b] / errs[a]) / np.log(dts[b] / dts[a])))
+                else:
+                    succ.append(float("nan"))
+            use = good.copy()
+            if resolved_only and error == "rms_error":
+                use &= np.array([r["resolved"] for r in rows])
+            order = float("nan")
+            if use.sum() >= 2:
+                order = float(np.polyfit(np.log(dts[use]), np.log(errs[use]), 1)[0])
+            out[key] = {"order": order, "successive": succ, "timesteps": dts.tolist(),
+                        "errors": errs.tolist(), "n_fitted": int(use.sum())}
+        return out
+
+    # -- output ---------------------------------------------------------------
+    def to_csv(self, path):
+        """Write the rows as CSV (header = :attr:`columns`)."""
+        cols = self.columns
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(cols)
+            for r in self.rows:
+                w.writerow([repr(float(r[c])) if isinstance(r.get(c), (float, np.floating))
+                            else r.get(c, "") for c in cols])
+        return path
+
+    def as_dict(self):
+        orders = [{"scheme": k[0], "solver": k[1], "tolerance": k[2], **v}
+                  for k, v in self.orders().items()]
+        return {"scene": self.problem_name, "observable": self.observable_name,
+                "time_unit": self.time_unit, "sample_times": self.sample_times.tolist(),
+                "resolution_D": self.resolution, "reference": self.reference.as_dict(),
+                "metadata": self.metadata, "orders": orders,
+                "rows": [{c: r.get(c) for c in self.columns} for r in self.rows]}
+
+    def to_json(self, path):
+        with open(path, "w") as fh:
+            json.dump(self.as_dict(), fh, indent=1, default=float)
+        return path
+
+    def table(self):
+        """A plain-text table of the rows."""
+        head = (f"{'scheme':14s} {'solver':18s} {'dt':>9s} {'tol':>7s} {'RMS err/D':>10s} "
+                f"{'obs err':>9s} {'wall s':>8s} {'ms/step':>8s} {'prod/st':>7s} "
+                f"{'it/st':>6s} {'front':>5s}")
+        lines = [head, "-" * len(head)]
+        for r in self.rows:
+            if r["status"] != "ok":
+                lines.append(f"{r['scheme']:14s} {r['solver']:18s} {r['timestep']:9.3g} "
+                             f"{r['tolerance']:7.0e} {r['status']}")
+                continue
+            lines.append(
+                f"{r['scheme']:14s} {r['solver']:18s} {r['timestep']:9.3g} "
+                f"{r['tolerance']:7.0e} {_fmt(r['rms_error'], '10.3e')} "
+                f"{_fmt(r['observable_error'], '9.2e')} {r['wall_time_s']:8.3f} "
+                f"{r['wall_per_step_ms']:8.3f} {r['mobility_products_per_step']:7.1f} "
+                f"{r['iterations_per_step']:6.2f} {'*' if r['pareto'] else '':>5s}")
+        return "\n".join(lines)
+
+    def orders_table(self):
+        lines = [f"{'scheme':14s} {'solver':18s} {'tol':>7s} {'order':>6s}  successive"]
+        for (scheme, solver, tol), v in self.orders().items():
+            lines.append(f"{scheme:14s} {solver:18s} {tol:7.0e} {_fmt(v['order'], '6.2f')}  "
+                         + " ".join(_fmt(s, "5.2f") for s in v["successive"]))
+        return "\n".join(lines)
+
+    def plot(self, path, title=None):
+        """Log–log PNG: error against wall time (Pareto front marked), and against δt."""
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(13, 5.2), layout="constrained")
+        FigureCanvasAgg(fig)
+        ax1, ax2 = fig.subplots(1, 2)
+        schemes = sorted({r["scheme"] for r in self.rows})
+        solvers = sorted({r["solver"] for r in self.rows})
+        colours = dict(zip(schemes, ["tab:blue", "tab:orange", "tab:green", "tab:red",
+                                     "tab:purple"], strict=False))
+        markers = dict(zip(solvers, "osD^vP<>", strict=False))
+        main_tol = self.metadata.get("main_tolerance")
+        ok = [r for r in self.rows if r["status"] == "ok" and r["rms_error"] > 0
+              and np.isfinite(r["rms_error"])]
+        for scheme in schemes:
+            for solver in solvers:
+                pts = sorted([r for r in ok if r["scheme"] == scheme and r["solver"] == solver
+                              and r["tolerance"] == main_tol], key=lambda r: r["timestep"])
+                if not pts:
+                    continue
+                style = dict(color=colours[scheme], marker=markers[solver], ms=6, lw=1)
+                ax1.plot([r["wall_time_s"] for r in pts], [r["rms_error"] for r in pts],
+                         label=f"{scheme} + {solver}", **style)
+                ax2.plot([r["timestep"] for r in pts], [r["rms_error"] for r in pts], **style)
+                extra = [r for r in ok if r["scheme"] == scheme and r["solver"] == solver
+                         and r["tolerance"] != main_tol]
+                if extra:
+                    ax1.plot([r["wall_time_s"] for r in extra],
+                             [r["rms_error"] for r in extra], ls="none", mfc="none",
+                             color=colours[scheme], marker=markers[solver], ms=8)
+        front = sorted([r for r in ok if r["pareto"]], key=lambda r: r["wall_time_s"])
+        if front:
+            ax1.step([r["wall_time_s"] for r in front], [r["rms_error"] for r in front],
+                     where="post", color="k", lw=1.5, alpha=0.6, zorder=1)
+            ax1.plot([r["wall_time_s"] for r in front], [r["rms_error"] for r in front],
+                     ls="none", marker="o", ms=13, mfc="none", mec="k", mew=1.5,
+                     label="Pareto front")
+        res = self.resolution
+        for ax in (ax1, ax2):
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.axhline(res, color="grey", ls=":", lw=1)
+            ax.grid(True, which="major", alpha=0.3)
+            ax.set_ylabel("RMS bead-position error at t_end (D)")
+        ax1.set_xlabel("wall-clock time of the run (s)")
+        ax2.set_xlabel(f"time step δt ({self.time_unit})")
+        ax1.legend(fontsize="x-small", ncol=2)
+        ax1.set_title(title or f"{self.problem_name}: error against run time "
+                      f"(open markers: other tolerances)", fontsize="medium")
+        ax2.set_title(f"error against δt (tolerance {main_tol:g}); dotted: reference "
+                      "resolution", fontsize="medium")
+        fig.savefig(path, dpi=110)
+        return path
+
+
+def _machine():
+    info = {"python": _pyplatform.python_version(), "machine": _pyplatform.machine(),
+            "processor": _pyplatform.processor(), "cpus": os.cpu_count()}
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    info["cpu_model"] = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        import numba
+
+        info["numba_threads"] = numba.get_num_threads()
+    except ImportError:
+        pass
+    return info
+
+
+def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hshake",),
+                  tolerances=(1e-10,), t_end=None, sample_times=None, reference=None,
+                  tolerance_timesteps=None, repeats=1, max_iterations=1000, time_limit=None,
+                  openmm_platform="Reference", scene_kwargs=None, progress=None):
+    """Error against run time for every (scheme, solver, δt, tolerance) of a grid.
+
+    Every run starts from the scene's initial positions and integrates to
+    ``t_end`` with :func:`openmm_hshake.dynamics.step`; its bead positions
+    at ``sample_times`` are compared with a converged reference run.
+
+    Parameters
+    ----------
+    scene : str, SceneSetup or Problem
+        A scene name (:data:`openmm_hshake.scenes.SCENES` or :data:`PROBLEMS`),
+        a :class:`~openmm_hshake.scenes.SceneSetup` or a :class:`Problem`.
+    schemes : sequence of str
+        Of :data:`openmm_hshake.dynamics.SCHEMES`.
+    timesteps : sequence of float
+        Time steps in the problem's time unit (seconds for the OpenMM
+        scenes); ``t_end`` and the sample times must be integer multiples of
+        each.  Default: the paper's δt × (4, 2, 1, 1/2).
+    solvers : sequence of str
+        Of :data:`openmm_hshake.hshake.SOLVERS`.
+    tolerances : sequence of float
+        Constraint tolerances χ.  The tightest is the main one, run at every
+        time step; the others run at ``tolerance_timesteps``.
+    t_end : float
+        End time; default 10 × the largest time step.
+    sample_times : sequence of float, optional
+        Times at which errors are measured; default those of t_end × (1/4,
+        1/2, 3/4, 1) that are multiples of every time step.
+    reference : None, dict or ReferenceRun
+        ``None``: ``rk4_projected`` + ``hshake`` at min(δt)/8 and tolerance
+        min(min(tolerances), 1e-12).  A dict overrides any of ``scheme``,
+        ``solver``, ``timestep``, ``tolerance``, ``estimate_error``.  A
+        :class:`ReferenceRun` (same t_end and sample times) is reused.
+    tolerance_timesteps : sequence of float or None
+        Time steps at which the non-main tolerances run; ``None`` runs the
+        full grid.
+    repeats : int
+        Timed repetitions of each run; the wall time is their median.
+    max_iterations : int
+        Iteration limit of the constraint solver.
+    time_limit : float, optional
+        Abort a run (status ``"aborted"``) after this many wall seconds.
+    openmm_platform : str
+        OpenMM platform for the forces; ``"Reference"`` (double precision).
+    scene_kwargs : dict, optional
+        Passed to the scene function when ``scene`` is a name.
+    progress : callable, optional
+        Called with one line of text per finished run.
+
+    Returns
+    -------
+    ErrorStudy
+
+    Notes
+    -----
+    The wall time covers the OpenMM force evaluations, mobility products,
+    constraint solves and Python overhead of the step loop; see the module
+    docstring.  Failed runs (a solver that does not converge, a singular
+    geometry) are kept with their ``status`` and NaN errors.
+    """
+    problem = make_problem(scene, openmm_platform, **(scene_kwargs or {}))
+    schemes = list(schemes)
+    solvers = list(solvers)
+    for s in schemes:
+        if s not in dynamics.SCHEMES:
+            raise ValueError(f"unknown scheme {s!r}; choose from {dynamics.SCHEMES}")
+    from .hshake import SOLVERS
+    for s in solvers:
+        if s not in SOLVERS:
+            raise ValueError(f"unknown solver {s!r}; choose from {SOLVERS}")
+    if timesteps is None:
+        if problem.paper_timestep is None:
+            raise ValueError("give the time steps")
+        timesteps = [problem.paper_timestep * f for f in (4.0, 2.0, 1.0, 0.5)]
+    timesteps = sorted(float(t) for t in timesteps)[::-1]
+    tolerances = sorted(float(t) for t in tolerances)
+    main_tol = tolerances[0]
+    if t_end is None:
+        t_end = 10.0 * timesteps[0]
+    t_end = float(t_end)
+    for dt in timesteps:
+        _steps(t_end, dt)
+    if sample_times is None:
+        sample_times = []
+        for frac in (0.25, 0.5, 0.75, 1.0):
+            t = frac * t_end
+            try:
+                for dt in timesteps:
+                    _steps(t, dt)
+            except ValueError:
+                continue
+            sample_times.append(t)
+    sample_times = sorted(float(t) for t in sample_times)
+    if not sample_times or abs(sample_times[-1] - t_end) > 1e-9 * t_end:
+        sample_times.append(t_end)
+    sample_times = np.array(sample_times)
+    if tolerance_timesteps is None:
+        tol_dts = set(timesteps)
+    else:
+        tol_dts = {float(t) for t in tolerance_timesteps}
+
+    say = progress or (lambda line: None)
+    if not isinstance(reference, ReferenceRun):
+        ref = {"scheme": "rk4_projected", "solver": "hshake",
+               "timestep": timesteps[-1] / 8.0, "tolerance": min(main_tol, 1e-12),
+               "estimate_error": True}
+        ref.update(reference or {})
+        start = time.perf_counter()
+        reference = compute_reference(problem, t_end, sample_times, ref["timestep"],
+                                      ref["scheme"], ref["solver"], ref["tolerance"],
+                                      max(max_iterations, 100000), ref["estimate_error"])
+        say(f"reference {ref['scheme']} + {ref['solver']} dt={ref['timestep']:g} "
+            f"tol={ref['tolerance']:g}: {time.perf_counter() - start:.1f} s, "
+            f"error estimate {reference.error_estimate[-1]:.2e} D")
+    elif (abs(reference.t_end - t_end) > 1e-12 * t_end
+          or not np.allclose(reference.sample_times, sample_times, rtol=1e-12)):
+        raise ValueError("the reference run has a different t_end or sample times")
+
+    grid = [(sc, so, dt, tol) for sc in schemes for so in solvers for tol in tolerances
+            for dt in timesteps if tol == main_tol or any(
+                math.isclose(dt, t, rel_tol=1e-9) for t in tol_dts)]
+    rows = []
+    scale = problem.length_scale
+    for scheme, solver, dt, tol in grid:
+        row = {"scene": problem.name, "scheme": scheme, "solver": solver, "timestep": dt,
+               "tolerance": tol, "n_steps": _steps(t_end, dt), "t_end": t_end,
+               "observable_name": problem.observable_name}
+        walls = []
+        try:
+            for rep in range(max(1, int(repeats))):
+                frames, stats = _run(problem, scheme, solver, dt, tol, t_end, sample_times,
+                                     max_iterations, time_limit)
+                walls.append(stats["wall_time_s"])
+                if rep == 0:
+                    first = frames
+            frames = first
+            status = "ok"
+        except (HSHAKEError, np.linalg.LinAlgError, FloatingPointError, _RunAborted) as exc:
+            status = ("aborted: " if isinstance(exc, _RunAborted) else "failed: ") + \
+                f"{type(exc).__name__}: {str(exc).splitlines()[0][:160]}"
+        row["status"] = status
+        if status == "ok":
+            errs = _rms(frames, reference.frames, scale)
+            stats["wall_time_s"] = float(statistics.median(walls))
+            row.update(stats)
+            row["wall_per_sim_time"] = row["wall_time_s"] / t_end
+            row["wall_per_step_ms"] = 1e3 * row["wall_time_s"] / row["n_steps"]
+            row["rms_error"] = float(errs[-1])
+            row["rms_error_max"] = float(errs.max())
+            for name, e in zip([f"rms_error_at_{t:.6g}" for t in sample_times], errs,
+                               strict=True):
+                row[name] = float(e)
+            if problem.observable is not None:
+                obs = np.asarray(problem.observable(frames, sample_times), dtype=float)
+                oerr = np.abs(obs - reference.observable)
+                if problem.observable_relative:
+                    oerr = oerr / np.abs(reference.observable)
+                row["observable"] = float(obs[-1])
+                row["observable_error"] = float(oerr[-1])
+                row["observable_error_max"] = float(oerr.max())
+            else:
+                row["observable"] = row["observable_error"] = float("nan")
+                row["observable_error_max"] = float("nan")
+            row["observable_reference"] = float(reference.observable[-1])
+            say(f"{scheme:13s} {solver:17s} dt={dt:<9.3g} tol={tol:<7.0e} "
+                f"err={row['rms_error']:.3e} D  wall={row['wall_time_s']:.2f} s")
+        else:
+            for c in ["rms_error", "rms_error_max", "observable", "observable_error",
+                      "observable_error_max", *ErrorStudy._COST,
+                      *[f"rms_error_at_{t:.6g}" for t in sample_times]]:
+                row[c] = float("nan")
+            row["observable_reference"] = float(reference.observable[-1])
+            say(f"{scheme:13s} {solver:17s} dt={dt:<9.3g} tol={tol:<7.0e} {status}")
+        rows.append(row)
+    metadata = {"machine": _machine(), "force_backend": problem.force_backend,
+                "mobility": type(problem.mobility).__name__,
+                "kernel_platform": problem.mobility.platform,
+                "main_tolerance": main_tol, "repeats": int(repeats),
+                "max_iterations": int(max_iterations), "time_unit": problem.time_unit,
+                "length_scale": problem.length_scale,
+                "position_magnitude_D": float(np.abs(problem.x0).max() / scale),
+                "description": problem.description,
+                "timing": "median of `repeats` runs of the step loop (time.perf_counter)"}
+    return ErrorStudy(problem, rows, reference, sample_times, metadata)

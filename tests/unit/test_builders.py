@@ -10,6 +10,7 @@ import openmm.app as app
 import openmm.unit as u
 import pytest
 
+from helpers import random_rotation
 from openmm_hshake import builders
 from openmm_hshake.builders import (
     Particle,
@@ -54,12 +55,6 @@ def energy_and_forces(system, positions, groups=None):
     return e, np.asarray(f)
 
 
-def random_rotation(rng):
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
 
 
 def canonical(constraints):

@@ -12,6 +12,7 @@ import numpy as np
 import openmm.unit as u
 import pytest
 
+from helpers import random_rotation
 from openmm_hshake.constraints import (
     ANGLE,
     DISTANCE,
@@ -32,12 +33,6 @@ D = 1.001  # the paper's bond length, in units of the bead diameter
 # ---------------------------------------------------------------------------
 # helpers
 # ---------------------------------------------------------------------------
-def random_rotation(rng):
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
 
 
 def rigid_move(x, rng):

@@ -14,6 +14,7 @@ import numpy as np
 import openmm.unit as u
 import pytest
 
+from helpers import grand_blocks, random_rotation
 from openmm_hshake import RPY, FreeDraining, RPYWall
 from openmm_hshake.errors import NonFinitePositionError, WallPenetrationError
 
@@ -34,13 +35,6 @@ def cross_matrix(v):
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def grand_blocks(m6, n, i, j):
-    """The four 3x3 blocks (UF, UT, WF, WT) of target i and source j."""
-    t = slice(3 * i, 3 * i + 3)
-    s = slice(3 * j, 3 * j + 3)
-    rt = slice(3 * n + 3 * i, 3 * n + 3 * i + 3)
-    rs = slice(3 * n + 3 * j, 3 * n + 3 * j + 3)
-    return {"UF": m6[t, s], "UT": m6[t, rs], "WF": m6[rt, s], "WT": m6[rt, rs]}
 
 
 BLOCK_SCALE = {"UF": MU_T, "UT": MU_C, "WF": MU_C, "WT": MU_R}
@@ -52,12 +46,6 @@ def nondimensional(m6, n):
     return s[:, None] * m6 * s[None, :]
 
 
-def random_rotation(rng):
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
-    return q
 
 
 def z_rotation(theta):

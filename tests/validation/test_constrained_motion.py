@@ -12,6 +12,7 @@
 import numpy as np
 import pytest
 
+from helpers import random_rotation
 from openmm_hshake import dynamics
 from openmm_hshake.constraints import (AngleConstraint, ConstraintSet, DistanceConstraint,
                                        TorsionConstraint)
@@ -49,10 +50,6 @@ def projected_velocity(mobility, x, forces, constraints):
     return u.reshape(-1, 3)
 
 
-def _rotation(rng):
-    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    return q if np.linalg.det(q) > 0 else -q
 
 
 def dimer():
@@ -93,7 +90,7 @@ BODIES = {"dimer": dimer, "bent_trimer": bent_trimer, "tetrahedron": tetrahedron
 
 
 def _place(x, rng, wall):
-    x = (x - x.mean(axis=0)) @ _rotation(rng).T
+    x = (x - x.mean(axis=0)) @ random_rotation(rng).T
     if wall:
         x[:, 2] += 1.6 * D - x[:, 2].min() + A  # lowest bead a little above contact
     return x

@@ -17,6 +17,7 @@ import math
 import numpy as np
 import pytest
 
+from helpers import grand_blocks
 from openmm_hshake import RPY, RPYWall
 
 A = 1.3
@@ -31,12 +32,6 @@ EPS[0, 1, 2] = EPS[1, 2, 0] = EPS[2, 0, 1] = 1.0
 EPS[0, 2, 1] = EPS[2, 1, 0] = EPS[1, 0, 2] = -1.0
 
 
-def grand_blocks(m6, n, i, j):
-    t = slice(3 * i, 3 * i + 3)
-    s = slice(3 * j, 3 * j + 3)
-    rt = slice(3 * n + 3 * i, 3 * n + 3 * i + 3)
-    rs = slice(3 * n + 3 * j, 3 * n + 3 * j + 3)
-    return {"UF": m6[t, s], "UT": m6[t, rs], "WF": m6[rt, s], "WT": m6[rt, rs]}
 
 
 def random_unit(rng):
