@@ -1,7 +1,7 @@
 """How far the RPY-level mobilities are from exact Stokes-flow results and from the paper.
 
 Run ``python benchmarks/validate_mobility.py`` (a few seconds).  It prints
-seven tables, each followed by one line ``JSON {...}`` with the same numbers,
+eight tables, each followed by one line ``JSON {...}`` with the same numbers,
 and writes three figures into ``docs/figures/``:
 
 1. ``wall_perpendicular`` -- one sphere translating normal to a no-slip wall:
@@ -21,9 +21,11 @@ and writes three figures into ``docs/figures/``:
    functions x11a, x12a, y11a, y12a of two equal spheres, obtained by
    inverting the full 12×12 grand resistance built from the table, against
    the UF block of :class:`~openmm_hshake.RPY`.
-6. ``chain_table_v`` -- friction coefficient C of a straight chain (Eq. 62)
+6. ``paper_tables_ocr`` -- Kutteh's Tables V and IV as read from the OCR
+   text of the paper.
+7. ``chain_table_v`` -- friction coefficient C of a straight chain (Eq. 62)
    at H = 10 L, RPY and RPB, against Kutteh's Table V.
-7. ``chain_table_iv`` -- the same chain at H = (0.5 + 1e-6) D with RPB
+8. ``chain_table_iv`` -- the same chain at H = (0.5 + 1e-6) D with RPB
    against Table IV (Eqs. 62 and 58).
 
 Lengths are in units of the sphere radius a unless stated (s' = r/a,
@@ -39,8 +41,8 @@ with provenance in its README) is looked for in ``--table``, then
 References
 ----------
 H. Brenner, Chem. Eng. Sci. 16, 242 (1961).
-H. Faxén, Ann. Phys. 68, 89 (1922); the series as given by Happel & Brenner,
-Low Reynolds Number Hydrodynamics (1965).
+H. Faxén (1921), dissertation, Uppsala; the series as given by Happel &
+Brenner, Low Reynolds Number Hydrodynamics (1965).
 A. J. Goldman, R. G. Cox & H. Brenner, Chem. Eng. Sci. 22, 637 (1967).
 R. G. Cox & H. Brenner, Chem. Eng. Sci. 22, 1753 (1967).
 G. B. Jeffery, Proc. London Math. Soc. 14, 327 (1915).
@@ -513,23 +515,24 @@ def two_spheres(table_path, platform):
 # ===========================================================================
 # 3. chains, Kutteh (2004) Tables IV and V
 # ===========================================================================
-#: OCR reading of Table V (H = 10 L): N, C [Eq. 63], Eq. 62, Eq. 58, C*, U_x (D/s).
+#: OCR reading of Table V (H = 10 L): N, C [Eq. 63], Eq. 62, Eq. 58, C*, U_x (D/s), iterations I.
 PAPER_TABLE_V = tuple(tuple(Quoted(x) for x in row.split()) for row in """
-5   2.0840  2.0840  2.0840  2.0494  1.3062
-10  3.116   3.116   3.116   3.0270  1.747
-15  4.0348  4.0348  4.0348  3.9064  2.0240
-20  4.890   4.890   4.890   4.733   2.227
-25  5.7025  5.7025  5.7025  5.524   2.387
-30  6.484   6.484   6.484   6.288   2.519
+5   2.0840  2.0840  2.0840  2.0494  1.3062  15
+10  3.116   3.116   3.116   3.0270  1.747   25
+15  4.0348  4.0348  4.0348  3.9064  2.0240  22
+20  4.890   4.890   4.890   4.733   2.227   31
+25  5.7025  5.7025  5.7025  5.524   2.387   41
+30  6.484   6.484   6.484   6.288   2.519   55
 """.strip().splitlines())
-#: OCR reading of Table IV (H = (0.5 + 1e-6) D): N, C [Eq. 63], Eq. 62, Eq. 58, C*, <Ω_y> (rad/s), U_x (D/s).
+#: OCR reading of Table IV (H = (0.5 + 1e-6) D): N, C [Eq. 63], Eq. 62, Eq. 58, C*, <Ω_y> (rad/s),
+#: U_x (D/s), iterations I.
 PAPER_TABLE_IV = tuple(tuple(Quoted(x) for x in row.split()) for row in """
-5   33.616    33.616    35.549   33.515    0.0361  0.0810
-10  65.964    65.964    69.972   65.8078   0.0374  0.0825
-15  98.295    98.295    104.381  98.119    0.0378  0.0831
-20  130.6209  130.6209  138.786  130.435   0.0380  0.0834
-25  162.944   162.944   173.189  162.753   0.0382  0.0835
-30  195.266   195.266   207.591  195.0707  0.0383  0.0836
+5   33.616    33.616    35.549   33.515    0.0361  0.0810  11
+10  65.964    65.964    69.972   65.8078   0.0374  0.0825  32
+15  98.295    98.295    104.381  98.119    0.0378  0.0831  56
+20  130.6209  130.6209  138.786  130.435   0.0380  0.0834  81.5
+25  162.944   162.944   173.189  162.753   0.0382  0.0835  107.75
+30  195.266   195.266   207.591  195.0707  0.0383  0.0836  128.75
 """.strip().splitlines())
 #: Sec. IV: D = 1 µm, η = 1e-3 Pa·s, sedimentation force F_s per sphere.
 D_SI, ETA_SI, FS_SI = 1e-6, 1e-3, 5.1313e-15
@@ -566,9 +569,15 @@ def chains(platform):
     wall = RPYWall(a, ETA_SI, platform=platform)
     out = {"V": [], "IV": []}
 
+    rows = [["V", *r[:5], "~0", *r[5:]] for r in PAPER_TABLE_V] + [["IV", *r] for r in PAPER_TABLE_IV]
+    emit("paper_tables_ocr", "Kutteh (2004) Tables V and IV as read from the OCR text",
+         ["table", "N", "C (Eq.63)", "Eq.62", "Eq.58", "C*", "<Ω_y> rad/s", "U_x D/s", "I"], rows,
+         ["read from shared/seed/*.txt; column order as in the paper's header: N, C, Eq. (62), Eq. (58), C*,",
+          "  <Ω_y>, U_x, I; Table V prints <Ω_y> as ~0"])
+
     rows = []
     for row in PAPER_TABLE_V:
-        n, (c63, c62, c58, cstar, ux) = int(row[0]), row[1:]
+        n, (c63, c62, c58, cstar, ux, _) = int(row[0]), row[1:]
         length = n + 0.1 * (n - 1)
         h = 10.0 * length
         c_free = friction_eq62(free, chain_positions(n, 0.0))
@@ -596,7 +605,7 @@ def chains(platform):
     rows = []
     h = 0.5 + 1e-6
     for row in PAPER_TABLE_IV:
-        n, (c63, c62, c58, cstar, spin, ux) = int(row[0]), row[1:]
+        n, (c63, c62, c58, cstar, spin, ux, _) = int(row[0]), row[1:]
         pos = chain_positions(n, h)
         c_wall = friction_eq62(wall, pos)
         c58_wall = friction_eq58(wall, pos)

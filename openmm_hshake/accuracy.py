@@ -655,6 +655,7 @@ class ErrorStudy:
         """Log–log PNG: error against wall time (Pareto front marked), and against δt."""
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
+        from matplotlib.ticker import NullFormatter
 
         fig = Figure(figsize=(13, 5.2), layout="constrained")
         FigureCanvasAgg(fig)
@@ -694,6 +695,7 @@ class ErrorStudy:
         for ax in (ax1, ax2):
             ax.set_xscale("log")
             ax.set_yscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())
             ax.axhline(res, color="grey", ls=":", lw=1)
             ax.grid(True, which="major", alpha=0.3)
             ax.set_ylabel("RMS bead-position error at t_end (D)")

@@ -4,6 +4,11 @@
     Simulate a named scene (see ``openmm-hshake scenes``), writing a DCD
     trajectory, a topology (mmCIF, readable by mdtraj), per-frame observables
     (CSV), a JSON summary and a PNG plot into ``OUTPUT/SCENE/``.
+``openmm-hshake error-vs-time SCENE``
+    Error against run time: every scheme × solver × time step × tolerance of
+    a grid against a converged reference run; prints a table and the
+    observed orders, writes CSV, JSON and a PNG (Pareto front marked) into
+    ``OUTPUT/`` (:func:`openmm_hshake.accuracy.error_vs_time`).
 ``openmm-hshake scenes``
     List the scenes.
 ``openmm-hshake check``
@@ -23,7 +28,7 @@ import openmm
 import openmm.app as app
 import openmm.unit as u
 
-from . import analysis, dynamics, hshake, scenes
+from . import accuracy, analysis, dynamics, hshake, scenes
 from .integrator import HSHAKEIntegrator
 from .reporters import HSHAKEReporter
 
@@ -175,6 +180,56 @@ def run(args):
     return 0
 
 
+def error_vs_time(args):
+    kwargs = {}
+    if args.mobility:
+        kwargs["mobility"] = args.mobility
+    if args.n_beads is not None:
+        kwargs["n_beads"] = args.n_beads
+    if args.scene in scenes.SCENES:
+        kwargs["platform"] = args.platform
+    reference = {}
+    for key in ("scheme", "solver", "timestep", "tolerance"):
+        value = getattr(args, f"reference_{key}")
+        if value is not None:
+            reference[key] = value
+    if args.no_reference_estimate:
+        reference["estimate_error"] = False
+    say = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    start = time.perf_counter()
+    study = accuracy.error_vs_time(
+        args.scene, schemes=args.schemes, timesteps=args.timesteps, solvers=args.solvers,
+        tolerances=args.tolerances or ([1e-10] if args.scene in accuracy.PROBLEMS else
+                                       [scenes.make_scene(args.scene, **kwargs).tolerance]),
+        t_end=args.t_end, sample_times=args.sample_times, reference=reference,
+        tolerance_timesteps=args.tolerance_timesteps, repeats=args.repeats,
+        max_iterations=args.max_iterations, time_limit=args.time_limit,
+        openmm_platform=args.openmm_platform, scene_kwargs=kwargs, progress=say)
+    total = time.perf_counter() - start
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = out / f"{args.name or args.scene}_error_vs_time"
+    files = [study.to_csv(f"{stem}.csv"), study.to_json(f"{stem}.json"),
+             study.plot(f"{stem}.png")]
+    if args.json:
+        summary = study.as_dict()
+        summary["study_wall_time_s"] = total
+        summary["files"] = [str(f) for f in files]
+        print(json.dumps(summary, indent=1, default=float))
+        return 0
+    ref = study.reference
+    print(f"{study.problem_name}: {len(study.rows)} runs to t_end = {study.rows[0]['t_end']:g} "
+          f"{study.time_unit} in {total:.1f} s; reference {ref.scheme} + {ref.solver}, "
+          f"dt = {ref.timestep:g}, tolerance {ref.tolerance:g} (own error ~"
+          f"{ref.error_estimate[-1]:.1e} D); observable: {study.observable_name} = "
+          f"{ref.observable[-1]:.8g}")
+    print(study.table())
+    print("\nobserved orders (slope of log RMS error against log dt, resolved points):")
+    print(study.orders_table())
+    print("\nfiles: " + ", ".join(str(f) for f in files))
+    return 0
+
+
 def check(args):
     from .mobility import RPY, RPYWall
     from .platforms import available_platforms, platform_load_failures
@@ -215,6 +270,41 @@ def main(argv=None):
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
+    p = sub.add_parser("error-vs-time", help="error against run time over a grid of "
+                       "schemes, solvers, time steps and tolerances")
+    p.add_argument("scene", choices=sorted(scenes.SCENES) + sorted(accuracy.PROBLEMS))
+    p.add_argument("--schemes", nargs="+", choices=dynamics.SCHEMES, default=list(dynamics.SCHEMES))
+    p.add_argument("--solvers", nargs="+", choices=hshake.SOLVERS, default=["hshake"])
+    p.add_argument("--timesteps", nargs="+", type=float,
+                   help="time steps in seconds (dimensionless for rpy-chain5); default the "
+                   "paper's x 4, 2, 1, 1/2")
+    p.add_argument("--tolerances", nargs="+", type=float,
+                   help="constraint tolerances; the tightest runs at every time step "
+                   "(default: the scene's)")
+    p.add_argument("--tolerance-timesteps", nargs="+", type=float,
+                   help="time steps at which the looser tolerances run (default: all)")
+    p.add_argument("--t-end", type=float, help="end time (default 10 x the largest step)")
+    p.add_argument("--sample-times", nargs="+", type=float, help="times of the error samples")
+    p.add_argument("--reference-scheme", choices=dynamics.SCHEMES)
+    p.add_argument("--reference-solver", choices=hshake.SOLVERS)
+    p.add_argument("--reference-timestep", type=float, help="default: smallest step / 8")
+    p.add_argument("--reference-tolerance", type=float)
+    p.add_argument("--no-reference-estimate", action="store_true",
+                   help="skip the 2 dt reference run that estimates the reference's error")
+    p.add_argument("--repeats", type=int, default=1, help="timed runs per point (median)")
+    p.add_argument("--max-iterations", type=int, default=1000)
+    p.add_argument("--time-limit", type=float, help="abort a run after this many seconds")
+    p.add_argument("--mobility", choices=sorted(scenes._MOBILITIES))
+    p.add_argument("--n-beads", type=int, help="beads of chain32 / friction-chain")
+    p.add_argument("--platform", choices=["reference", "cpu"], default=None,
+                   help="kernel platform (default: fastest)")
+    p.add_argument("--openmm-platform", default="Reference",
+                   help="OpenMM platform for forces (default Reference: double precision)")
+    p.add_argument("--name", help="file name stem (default: the scene)")
+    p.add_argument("--output", default="out", help="output folder")
+    p.add_argument("--json", action="store_true", help="print the study as JSON")
+    p.add_argument("--quiet", action="store_true", help="no per-run progress on stderr")
+    p.set_defaults(func=error_vs_time)
     p = sub.add_parser("scenes", help="list the scenes")
     p.set_defaults(func=lambda a: print("\n".join(f"{k:18s} {v}" for k, v in
                                                   scenes.describe().items())) or 0)

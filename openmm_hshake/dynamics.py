@@ -26,8 +26,9 @@ import time
 
 import numpy as np
 
-from . import hshake
-from .errors import ConstraintGeometryError, ConvergenceError, NonFiniteForceError
+from . import hshake, units
+from .errors import (ConstraintGeometryError, ConvergenceError, NonFiniteForceError,
+                     WallPenetrationError)
 from .results import StepReport
 
 __all__ = ["SCHEMES", "step", "predict", "advance", "KernelCounter"]
@@ -67,6 +68,27 @@ def _check_forces(forces, where):
         raise NonFiniteForceError(
             f"non-finite force on particle(s) {idx[:10].tolist()} at {where}", idx)
     return forces
+
+
+def _below_wall(x, mobility):
+    """Indices of the bead centres below the mobility's wall plane (none without a wall)."""
+    if not getattr(mobility, "has_wall", False):
+        return np.zeros(0, dtype=np.int64)
+    z = x[:, 2] - mobility.wall_z.value_in_unit(units.LENGTH)
+    return np.flatnonzero(~(z >= 0.0))
+
+
+def _check_wall(x, mobility):
+    """Raise WallPenetrationError if the step put a bead centre below the wall."""
+    idx = _below_wall(x, mobility)
+    if idx.size:
+        z = x[idx, 2] - mobility.wall_z.value_in_unit(units.LENGTH)
+        k = int(idx[np.argmin(z)])
+        more = f" (and {idx.size - 1} more beads)" if idx.size > 1 else ""
+        raise WallPenetrationError(
+            f"the step would put bead {k} {-float(np.min(z)):.6g} nm below the wall{more}; "
+            "reduce the time step, enable step halving or add a repulsive wall force "
+            "(Scene.add_wall_repulsion)", idx, float(np.min(z)))
 
 
 def predict(x0, force_fn, mobility, dt, scheme="euler", constraints=None, projected=False,
@@ -150,6 +172,16 @@ def step(x0, force_fn, mobility, constraints, dt, scheme="euler", solver="hshake
     x : (n, 3) ndarray
         Positions at t0 + δt.
     report : StepReport
+
+    Raises
+    ------
+    ConvergenceError, ConstraintGeometryError
+        From the constraint solve (:func:`openmm_hshake.hshake.solve`).
+    NonFiniteForceError
+        If a force is NaN or infinite.
+    WallPenetrationError
+        If the mobility has a wall and a position (of x0, an RK4 stage or
+        the result) lies below it: a step never returns such positions.
     """
     start = time.perf_counter()
     x0 = np.asarray(x0, dtype=np.float64)
@@ -161,6 +193,7 @@ def step(x0, force_fn, mobility, constraints, dt, scheme="euler", solver="hshake
     x, result = hshake.solve(x_pred, x0, constraints, counter, dt, solver=solver,
                              tolerance=tolerance, max_iterations=max_iterations,
                              platform=platform)
+    _check_wall(x, mobility)
     calls = dict(counter.calls)
     calls["stage_one_sweep"] = result.nit if solver in ("hshake", "shake_star") else 0
     report = StepReport(scheme=scheme, solve=result, n_force_evaluations=n_forces,
@@ -172,12 +205,15 @@ def step(x0, force_fn, mobility, constraints, dt, scheme="euler", solver="hshake
 def advance(x0, force_fn, mobility, constraints, dt, max_halvings=0, forces0=None, **kw):
     """:func:`step`, retried as two half steps when the solver does not converge.
 
-    With ``max_halvings = k`` a step whose constraint solve fails — it raises
-    :class:`~openmm_hshake.errors.ConvergenceError`, or
-    :class:`~openmm_hshake.errors.ConstraintGeometryError` because a too-long
-    step made the linearisation singular — is replaced by two steps of δt/2,
-    recursively down to δt/2^k; the error is raised only when the smallest
-    sub-step fails too.  Off (k = 0) by default.
+    With ``max_halvings = k`` a step that fails because it is too long — its
+    constraint solve raises :class:`~openmm_hshake.errors.ConvergenceError`
+    (no convergence, or divergence), or
+    :class:`~openmm_hshake.errors.ConstraintGeometryError` because the step
+    made the linearisation singular, or the step would put a bead below the
+    wall (:class:`~openmm_hshake.errors.WallPenetrationError`, when ``x0``
+    itself is above it) — is replaced by two steps of δt/2, recursively down
+    to δt/2^k; the error is raised only when the smallest sub-step fails too.
+    Off (k = 0) by default.
 
     Returns
     -------
@@ -191,6 +227,10 @@ def advance(x0, force_fn, mobility, constraints, dt, max_halvings=0, forces0=Non
         return step(x0, force_fn, mobility, constraints, dt, forces0=forces0, **kw)
     except (ConvergenceError, ConstraintGeometryError):
         if max_halvings <= 0:
+            raise
+    except WallPenetrationError:
+        # a shorter step cannot help when the start is below the wall already
+        if max_halvings <= 0 or _below_wall(np.asarray(x0, dtype=np.float64), mobility).size:
             raise
     start = time.perf_counter()
     x_half, first = advance(x0, force_fn, mobility, constraints, 0.5 * dt, max_halvings - 1,

@@ -47,12 +47,23 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import ConstraintGeometryError, ConvergenceError, NonFinitePositionError
-from .constraints import constraint_kernels
+from .constraints import DISTANCE, constraint_kernels
 from .results import ConstraintSolveResult
 
-__all__ = ["SOLVERS", "solve", "projected_velocities", "LocalCorrection", "scatter_to_particles"]
+__all__ = ["SOLVERS", "solve", "projected_velocities", "LocalCorrection", "scatter_to_particles",
+           "DIVERGENCE_FACTOR"]
 
 SOLVERS = ("hshake", "shake_star", "coupled", "newton", "direct", "direct_correction")
+
+#: An iterative solve has diverged once the largest relative residual of its
+#: distance constraints, |σ_k|/d_k², exceeds this factor times max(1, its value
+#: at the predicted positions), or once a constraint value or a constrained
+#: position stops being finite.  It then stops at once with a
+#: :class:`~openmm_hshake.errors.ConvergenceError` (status 5) instead of
+#: iterating on to an overflow.  (A relative residual of 1e6 is a bond
+#: stretched a thousand times; angles and torsions are bounded and only enter
+#: the finiteness test.)
+DIVERGENCE_FACTOR = 1e6
 
 
 def scatter_to_particles(per_slot, indices, n):
@@ -134,15 +145,65 @@ def _raise_singular(constraints, k, x):
         constraint_index=k, particle_indices=particles)
 
 
-def _check_finite(x, constraints, solver, nit, products):
-    if not np.isfinite(x).all():
-        bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
-        raise NonFinitePositionError(
-            f"{solver}: positions of particle(s) {bad[:10].tolist()} became non-finite "
-            f"after {nit} iterations", bad)
+def _raw_residuals(constraints, x):
+    """|σ_k|/scale_k at x without any validation (NaN/inf where undefined)."""
+    cs = constraints
+    with np.errstate(all="ignore"):
+        if not np.isfinite(x[cs.constrained_particles]).all():
+            return np.full(len(cs), np.inf)
+        sigma = cs.kernels.constraint_values(x, cs.kinds, cs.indices, cs.targets)
+        rel = np.abs(sigma) / cs.scales
+    return np.where(np.isfinite(rel), rel, np.inf)
 
 
-def _hshake(x, corr, tol, max_iterations, kernels, stage_two, solver):
+class _DivergenceGuard:
+    """Stops an iterative solve whose residual runs away (see :data:`DIVERGENCE_FACTOR`).
+
+    Without it a diverging Gauss–Seidel or Newton iteration runs on until its
+    positions overflow, and the overflow is then misreported as a singular
+    linearisation (or as non-finite positions).
+    """
+
+    def __init__(self, constraints, x_pred, solver, tolerance):
+        self.cs = constraints
+        self.solver = solver
+        self.tolerance = tolerance
+        self.distance = constraints.kinds == DISTANCE
+        rel = _raw_residuals(constraints, x_pred)
+        self.start = float(rel.max()) if len(rel) else 0.0
+        growth = float(rel[self.distance].max()) if self.distance.any() else 0.0
+        self.bound = DIVERGENCE_FACTOR * max(1.0, growth)
+
+    def diverged(self, x):
+        rel = _raw_residuals(self.cs, x)
+        if not np.isfinite(rel).all() or (self.distance.any()
+                                           and rel[self.distance].max() > self.bound):
+            return rel
+        return None
+
+    def check(self, x, nit, gamma, products=0, krylov=0):
+        """Raise ConvergenceError (status 5) if the iterate x has diverged."""
+        rel = self.diverged(x)
+        if rel is None:
+            return
+        cs = self.cs
+        k = int(np.argmax(rel))
+        particles = tuple(int(p) for p in cs.indices[k] if p >= 0)
+        residual = float(rel[k])
+        result = ConstraintSolveResult.make(
+            5, solver=self.solver, nit=nit, residual=residual, worst_constraint=k,
+            worst_particles=particles, n_mobility_products=products,
+            krylov_iterations=krylov, multipliers=np.array(gamma, dtype=float, copy=True))
+        grown = "became non-finite" if not np.isfinite(residual) else f"grew to {residual:.3e}"
+        raise ConvergenceError(
+            f"{self.solver} diverged after {nit} iterations: the relative residual of "
+            f"constraint {k} ({cs[k].kind} on particles {particles}) {grown}, from a largest "
+            f"{self.start:.3e} at the predicted positions (tolerance {self.tolerance:g}); the "
+            "time step is too long for the linearised correction: reduce it or enable step "
+            "halving", result)
+
+
+def _hshake(x, corr, tol, max_iterations, kernels, stage_two, solver, guard):
     """Stages I and II iterated to convergence; returns (x, Γ, nit, products, status)."""
     cs = corr.constraints
     l = len(cs)
@@ -155,6 +216,9 @@ def _hshake(x, corr, tol, max_iterations, kernels, stage_two, solver):
         n_out = kernels.stage_one_sweep(x, cs.kinds, cs.indices, cs.targets,
                                         corr.g_local, tol, gamma)
         if n_out < 0:
+            # a run-away iteration overflows here: report the divergence, not a
+            # singular geometry
+            guard.check(x, nit, total + gamma, products)
             _raise_singular(cs, -n_out - 1, x)
         if n_out == 0:
             return x, total, nit, products, 0
@@ -164,7 +228,7 @@ def _hshake(x, corr, tol, max_iterations, kernels, stage_two, solver):
             far = corr.full_displacement(gamma) - corr.local_displacement(gamma)
             products += 1
             x[constrained] += far[constrained]
-        _check_finite(x, cs, solver, nit, products)
+        guard.check(x, nit, total, products)
         if stage_two and np.all(np.abs(cs.values(x)) < tol):
             return x, total, nit, products, 0
     return x, total, max_iterations, products, 1
@@ -313,7 +377,7 @@ class _GlobalSystem:
         return sol
 
 
-def _global_solve(x, corr, tol, max_iterations, solver, newton):
+def _global_solve(x, corr, tol, max_iterations, solver, newton, guard):
     """All γ at once: the coupled technique (Sec. III A) or Newton.
 
     ``coupled``: A is taken at r' and factored once; the iteration
@@ -337,7 +401,7 @@ def _global_solve(x, corr, tol, max_iterations, solver, newton):
         krylov_tol = min(1e-3, 0.1 * float(np.min(scale / np.maximum(np.abs(sigma), 1e-300))))
         gamma -= system.solve(factored, sigma, krylov_tol)
         system.positions(x, gamma)
-        _check_finite(x, cs, solver, nit, system.products)
+        guard.check(x, nit, gamma, system.products, system.krylov_iterations)
     sigma = cs.values(x)
     return x, gamma, max_iterations, system, (0 if np.all(np.abs(sigma) < tol) else 1)
 
@@ -388,10 +452,14 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
     Raises
     ------
     ConvergenceError
-        If the constraints are not satisfied after ``max_iterations``; its
-        ``result`` holds the diagnostics.  ``x_pred`` is left untouched.
+        If the constraints are not satisfied after ``max_iterations``
+        (``result.status`` 1), or as soon as the iteration diverges
+        (``result.status`` 5, see :data:`DIVERGENCE_FACTOR`); its ``result``
+        holds the diagnostics.  ``x_pred`` is left untouched.
     ConstraintGeometryError
         If the geometry is singular.
+    NonFinitePositionError
+        If ``x_pred`` is not finite.
     """
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; choose one of {SOLVERS}")
@@ -405,20 +473,27 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
             status, solver=solver, nit=0, residual=residual, worst_constraint=worst,
             worst_particles=particles, multipliers=np.zeros(l))
         return x, result
+    if not np.isfinite(x).all():
+        bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
+        raise NonFinitePositionError(
+            f"{solver}: the predicted positions of particle(s) {bad[:10].tolist()} are not "
+            "finite (the predictor overflowed: the forces or the time step are far too large)",
+            bad)
     tol = float(tolerance) * cs.scales
     kernels = constraint_kernels(platform if platform is not None else mobility.platform)
     corr = correction if correction is not None else LocalCorrection(x0, cs, mobility, dt)
     hi = mobility.has_hydrodynamic_interactions
+    guard = _DivergenceGuard(cs, x, solver, tolerance)
     krylov, blocks = 0, 1
     if solver in ("coupled", "newton"):
         x, gamma, nit, system, status = _global_solve(x, corr, tol, max_iterations, solver,
-                                                      newton=(solver == "newton"))
+                                                      newton=(solver == "newton"), guard=guard)
         products, krylov = system.products, system.krylov_iterations
         blocks += int(system.dense)
     else:
         stage_two = solver != "shake_star" and hi
         x, gamma, nit, products, status = _hshake(x, corr, tol, max_iterations, kernels,
-                                                  stage_two, solver)
+                                                  stage_two, solver, guard)
     # Second part, Eqs. (23)/(51): unconstrained particles, once, without iteration
     free = np.setdiff1d(np.arange(len(x)), cs.constrained_particles, assume_unique=True)
     if solver != "shake_star" and hi and len(free) and status == 0:

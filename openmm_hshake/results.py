@@ -20,6 +20,7 @@ _STATUS_MESSAGES = {
     2: "singular constraint geometry",
     3: "non-finite positions during the solve",
     4: "no constraints: nothing to solve",
+    5: "diverged: the residual ran away (the time step is too long for the correction)",
 }
 
 
@@ -44,7 +45,7 @@ class ConstraintSolveResult(_Printable):
         Whether every constraint ended within tolerance.
     status : int
         0 converged, 1 iteration limit, 2 singular geometry, 3 non-finite,
-        4 nothing to solve.
+        4 nothing to solve, 5 diverged.
     message : str
     solver : str
         One of :data:`openmm_hshake.hshake.SOLVERS`.

@@ -14,14 +14,11 @@ Pins the cheap claims of ``docs/validation.md`` (numbers printed by
 The inversion here uses the reduced axial (2×2) and transverse (4×4)
 systems, independently of the script's full 12×12 inversion.
 
-The table (Pecnut/stokesian-dynamics, MIT) is found through
-``$OPENMM_HSHAKE_TWO_SPHERE_TABLE``, ``tests/data/two_sphere_resistance/``
-or ``shared/data/two_sphere_resistance/`` beside or above the checkout; the
-tests that need it are skipped when it is absent.
+The table (Pecnut/stokesian-dynamics, MIT) ships in
+``tests/data/two_sphere_resistance/`` (provenance: ``tests/data/README.md``).
 """
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -30,24 +27,14 @@ import pytest
 from openmm_hshake import RPY
 from openmm_hshake.analysis import friction_eq62
 
-ROOT = Path(__file__).resolve().parents[2]
-_NAME = "equal_spheres.txt"
-_CANDIDATES = [
-    ROOT / "tests" / "data" / "two_sphere_resistance" / _NAME,
-    ROOT / "shared" / "data" / "two_sphere_resistance" / _NAME,
-    ROOT.parent / "shared" / "data" / "two_sphere_resistance" / _NAME,
-]
+TABLE = Path(__file__).resolve().parents[1] / "data" / "two_sphere_resistance" / \
+    "equal_spheres.txt"
 
 
 @pytest.fixture(scope="module")
 def table():
     """{s': (self row, pair row)} with XA, YA, YB, XC, YC in Jeffrey–Onishi notation."""
-    paths = ([Path(os.environ["OPENMM_HSHAKE_TWO_SPHERE_TABLE"])]
-             if os.environ.get("OPENMM_HSHAKE_TWO_SPHERE_TABLE") else []) + _CANDIDATES
-    path = next((p for p in paths if p.is_file()), None)
-    if path is None:
-        pytest.skip("two-sphere resistance table not found")
-    data = np.loadtxt(path, skiprows=1)
+    data = np.loadtxt(TABLE, skiprows=1)
     names = ("XA", "YA", "YB", "XC", "YC")
     out = {}
     for row in data:
