@@ -88,10 +88,12 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         Kernel platform of the constraint solver (the mobility has its own).
     step_halving : int
         Automatic step halving: a step whose constraint solve does not
-        converge is retried as two half steps, down to δt/2^k with
-        k = ``step_halving``.  0 (default) turns it off; when it happens the
-        step's :class:`~openmm_hshake.results.StepReport` says so
-        (``halvings``, ``n_substeps``) and :attr:`statistics` counts it.
+        converge (or diverges, or meets a singular linearisation), or that
+        would put a bead below the wall, is retried as two half steps, down
+        to δt/2^k with k = ``step_halving`` (:func:`openmm_hshake.dynamics.advance`).
+        0 (default) turns it off; when it happens the step's
+        :class:`~openmm_hshake.results.StepReport` says so (``halvings``,
+        ``n_substeps``) and :attr:`statistics` counts it.
 
     Notes
     -----
@@ -331,7 +333,8 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         HSHAKEError
             (ConvergenceError, NonFiniteForceError, WallPenetrationError,
             ConstraintGeometryError, ...) on a failed step; the Context is left
-            at the last good state (positions, time and step count).
+            at the last good state (positions, time and step count), whatever
+            the exception (an interrupted step is rolled back too).
         """
         context = self._find_context()
         if self._scene is None:
@@ -367,7 +370,10 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
                 max_iterations=self._max_iterations, platform=self._platform)
             if self._mobility.has_wall:
                 self._check_wall(x1)
-        except HSHAKEError:
+        except BaseException:
+            # whatever stopped the step (an HSHAKEError, an OpenMM or numpy
+            # error, KeyboardInterrupt), the force evaluations have moved the
+            # Context to some stage's positions: put the last good ones back
             context.setPositions(x_all)
             raise
         if scene["all_mobile"]:
