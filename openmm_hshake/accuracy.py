@@ -37,9 +37,10 @@ By default ``rk4_projected`` + ``hshake`` at δt_ref = min(δt)/8 and
 tolerance min(min(tolerances), 1e-12).  Its own error is estimated by
 Richardson extrapolation from a second run at 2 δt_ref:
 ‖r(δt_ref) − r(2δt_ref)‖ / (2^p − 1) with p = 4 for ``rk4_projected`` (1
-otherwise).  Errors below 10× that estimate (or below the round-off floor
-10 ε max|x0|/D) are flagged as not resolved and left out of the fitted
-orders.
+otherwise).  Errors below twice the spread ‖r(δt_ref) − r(2δt_ref)‖ (which
+also catches accumulated round-off, which the Richardson estimate does not),
+and below 10 ε max|x0|/D, are flagged as not resolved and left out of the
+fitted orders.
 """
 
 from __future__ import annotations
@@ -394,7 +395,10 @@ class ReferenceRun:
     wall_time_s : float
     error_estimate : (n_samples,) ndarray
         Richardson estimate of the reference's own RMS error (units of D) at
-        each sample time; NaN when not estimated.
+        each sample time, ``spread / (2^p − 1)``; NaN when not estimated.
+    spread : (n_samples,) ndarray
+        RMS difference (units of D) between the reference and the same run at
+        2 δt_ref; NaN when not estimated.
     """
 
     scheme: str
@@ -408,13 +412,20 @@ class ReferenceRun:
     wall_time_s: float
     error_estimate: np.ndarray
     stats: dict = field(default_factory=dict)
+    spread: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.spread is None:
+            p = 4 if self.scheme == "rk4_projected" else 1
+            self.spread = np.asarray(self.error_estimate, dtype=float) * (2 ** p - 1)
 
     def as_dict(self):
         return {"scheme": self.scheme, "solver": self.solver, "timestep": self.timestep,
                 "tolerance": self.tolerance, "t_end": self.t_end,
                 "sample_times": self.sample_times.tolist(),
                 "observable": self.observable.tolist(), "wall_time_s": self.wall_time_s,
-                "error_estimate_D": self.error_estimate.tolist(), "stats": self.stats}
+                "error_estimate_D": self.error_estimate.tolist(),
+                "spread_D": np.asarray(self.spread).tolist(), "stats": self.stats}
 
 
 def compute_reference(problem, t_end, sample_times, timestep, scheme="rk4_projected",
@@ -425,19 +436,21 @@ def compute_reference(problem, t_end, sample_times, timestep, scheme="rk4_projec
     frames, stats = _run(problem, scheme, solver, timestep, tolerance, t_end, sample_times,
                          max_iterations)
     est = np.full(len(sample_times), np.nan)
+    spread = est.copy()
     if estimate_error:
         try:
             coarse, _ = _run(problem, scheme, solver, 2 * timestep, tolerance, t_end,
                              sample_times, max_iterations)
             p = 4 if scheme == "rk4_projected" else 1
-            est = _rms(coarse, frames, problem.length_scale) / (2 ** p - 1)
+            spread = _rms(coarse, frames, problem.length_scale)
+            est = spread / (2 ** p - 1)
         except ValueError:  # sample times not multiples of 2 δt_ref
             pass
     obs = (problem.observable(frames, sample_times) if problem.observable is not None
            else np.full(len(sample_times), np.nan))
     return ReferenceRun(scheme, solver, float(timestep), float(tolerance), float(t_end),
                         sample_times, frames, np.asarray(obs, dtype=float),
-                        stats["wall_time_s"], est, stats)
+                        stats["wall_time_s"], est, stats, spread)
 
 
 # --------------------------------------------------------------------------
@@ -489,7 +502,7 @@ class ErrorStudy:
     ``apply_per_step``, ``pair_blocks_per_step``, ``matrix_per_step``
     (mobility kernel calls), ``stage_one_sweep_per_step``,
     ``iterations_per_step``, ``max_iterations_step``, ``max_residual`` —
-    and ``resolved`` (error above 10× the reference's error estimate) and
+    and ``resolved`` (error above :attr:`resolution`) and
     ``pareto`` (on the error-vs-wall-time front).  Times are in the problem's
     time unit (seconds for the OpenMM scenes).
     """
@@ -527,12 +540,14 @@ class ErrorStudy:
     def resolution(self):
         """Smallest error (in D) the study resolves.
 
-        10× the reference's error estimate at t_end, but at least the
-        round-off floor 10 ε max|x0| / D.
+        Twice the spread between the reference and its 2 δt_ref twin at
+        t_end (= 30× the Richardson estimate of the reference's error while
+        truncation error dominates; the accumulated round-off once it no
+        longer does), but at least 10 ε max|x0| / D.
         """
-        est = self.reference.error_estimate[-1]
+        spread = float(np.asarray(self.reference.spread, dtype=float)[-1])
         floor = 10 * np.finfo(float).eps * self.metadata.get("position_magnitude_D", 1.0)
-        return max(10.0 * est, floor) if np.isfinite(est) else floor
+        return max(2.0 * spread, floor) if np.isfinite(spread) else floor
 
     def _mark(self):
         floor = self.resolution
@@ -620,6 +635,27 @@ class ErrorStudy:
                 "metadata": self.metadata, "orders": orders,
                 "rows": [{c: r.get(c) for c in self.columns} for r in self.rows]}
 
+    @classmethod
+    def from_json(cls, path):
+        """Read back a study written by :meth:`to_json` (without the reference frames).
+
+        Enough to re-plot, re-tabulate and re-fit the orders without rerunning.
+        """
+        with open(path) as fh:
+            data = json.load(fh)
+        r = data["reference"]
+        ref = ReferenceRun(r["scheme"], r["solver"], r["timestep"], r["tolerance"],
+                           r["t_end"], np.asarray(r["sample_times"]), None,
+                           np.asarray(r["observable"], dtype=float), r["wall_time_s"],
+                           np.asarray(r["error_estimate_D"], dtype=float), r.get("stats", {}),
+                           np.asarray(r["spread_D"], dtype=float) if "spread_D" in r else None)
+        problem = Problem(data["scene"], data["metadata"].get("description", ""), None, None,
+                          None, None, time_unit=data["time_unit"],
+                          observable_name=data["observable"])
+        rows = [{k: (float("nan") if v is None and k not in ("status",) else v)
+                 for k, v in row.items()} for row in data["rows"]]
+        return cls(problem, rows, ref, data["sample_times"], data["metadata"])
+
     def to_json(self, path):
         with open(path, "w") as fh:
             json.dump(self.as_dict(), fh, indent=1, default=float)
@@ -657,7 +693,7 @@ class ErrorStudy:
         from matplotlib.figure import Figure
         from matplotlib.ticker import NullFormatter
 
-        fig = Figure(figsize=(13, 5.2), layout="constrained")
+        fig = Figure(figsize=(13, 6.2), layout="constrained")
         FigureCanvasAgg(fig)
         ax1, ax2 = fig.subplots(1, 2)
         schemes = sorted({r["scheme"] for r in self.rows})
@@ -684,6 +720,14 @@ class ErrorStudy:
                     ax1.plot([r["wall_time_s"] for r in extra],
                              [r["rms_error"] for r in extra], ls="none", mfc="none",
                              color=colours[scheme], marker=markers[solver], ms=8)
+                    base = {r["timestep"]: r["rms_error"] for r in pts}
+                    for r in extra:  # label the tolerances that change the error
+                        b = base.get(r["timestep"])
+                        if b is not None and abs(r["rms_error"] - b) <= 0.2 * b:
+                            continue
+                        ax1.annotate(f"{r['tolerance']:.0e}", (r["wall_time_s"], r["rms_error"]),
+                                     xytext=(4, 3), textcoords="offset points", fontsize=5,
+                                     color=colours[scheme])
         front = sorted([r for r in ok if r["pareto"]], key=lambda r: r["wall_time_s"])
         if front:
             ax1.step([r["wall_time_s"] for r in front], [r["rms_error"] for r in front],
@@ -701,7 +745,8 @@ class ErrorStudy:
             ax.set_ylabel("RMS bead-position error at t_end (D)")
         ax1.set_xlabel("wall-clock time of the run (s)")
         ax2.set_xlabel(f"time step δt ({self.time_unit})")
-        ax1.legend(fontsize="x-small", ncol=2)
+        fig.legend(*ax1.get_legend_handles_labels(), loc="outside lower center", ncol=6,
+                   fontsize="x-small")
         ax1.set_title(title or f"{self.problem_name}: error against run time "
                       f"(open markers: other tolerances)", fontsize="medium")
         ax2.set_title(f"error against δt (tolerance {main_tol:g}); dotted: reference "
