@@ -250,6 +250,27 @@ def check(args):
     return 0
 
 
+def run_sweep(args):
+    from .sweep import parse_grid, sweep
+
+    grid = parse_grid(args.param)
+    result = sweep(args.scene, grid, steps=args.steps, scheduler=args.scheduler,
+                   n_workers=args.workers, platform=args.platform)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    path = result.to_csv(out / f"sweep_{args.scene}.csv")
+    rows = [{k: v for k, v in r.items() if k != "traceback"} for r in result.rows]
+    if args.json:
+        print(json.dumps(rows, indent=2, default=float))
+    else:
+        for r in rows:
+            params = ", ".join(f"{k}={r[k]}" for k in grid)
+            status = r["status"] if r["status"] == "ok" else f"FAILED ({r['error']})"
+            print(f"{params}: {status} after {r['attempts']} attempt(s)")
+        print(f"{len(rows)} members, {len(result.failed)} failed; table in {path}")
+    return 1 if result.failed else 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="openmm-hshake", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -305,6 +326,19 @@ def main(argv=None):
     p.add_argument("--json", action="store_true", help="print the study as JSON")
     p.add_argument("--quiet", action="store_true", help="no per-run progress on stderr")
     p.set_defaults(func=error_vs_time)
+    p = sub.add_parser("sweep", help="independent runs over a parameter grid, on Dask")
+    p.add_argument("scene", choices=sorted(scenes.SCENES))
+    p.add_argument("--param", action="append", required=True, metavar="NAME=v1,v2,...",
+                   help="a scene or run parameter and its values (repeatable; the sweep is "
+                        "the Cartesian product)")
+    p.add_argument("--steps", type=int, help="steps per member (default: the scene's)")
+    p.add_argument("--scheduler", help="address of an existing Dask scheduler "
+                                       "(default: a local cluster)")
+    p.add_argument("--workers", type=int, default=2, help="local cluster worker processes")
+    p.add_argument("--platform", choices=["reference", "cpu"], default="cpu")
+    p.add_argument("--output", default="out", help="output folder")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.set_defaults(func=run_sweep)
     p = sub.add_parser("scenes", help="list the scenes")
     p.set_defaults(func=lambda a: print("\n".join(f"{k:18s} {v}" for k, v in
                                                   scenes.describe().items())) or 0)
