@@ -71,6 +71,7 @@ from .errors import ConstraintGeometryError, OverlapError
 __all__ = [
     "Particle",
     "Scene",
+    "sphere",
     "rigid_dimer",
     "rigid_quadrimer",
     "chain",
@@ -475,6 +476,41 @@ def _common_properties(particle_constraints, n):
 # builders
 
 
+def _lennard_jones(lennard_jones):
+    """Validate and convert a ``dict(sigma=..., epsilon=..., cutoff=None)``."""
+    if lennard_jones is None:
+        return None
+    params = dict(lennard_jones)
+    unknown = set(params) - {"sigma", "epsilon", "cutoff"}
+    if unknown or not {"sigma", "epsilon"} <= set(params):
+        raise ValueError(
+            "lennard_jones must be a dict with keys 'sigma', 'epsilon' and optionally "
+            f"'cutoff', got {sorted(params)}")
+    cutoff = params.get("cutoff")
+    return {
+        "sigma": _length(params["sigma"], "sigma"),
+        "epsilon": _energy(params["epsilon"], "epsilon"),
+        "cutoff": None if cutoff is None else _length(cutoff, "cutoff"),
+    }
+
+
+def sphere(diameter, lennard_jones=None):
+    """A single free sphere (no constraints), e.g. for aggregation scenes.
+
+    Parameters
+    ----------
+    diameter : openmm.unit.Quantity or float
+        Bead diameter D; bare floats are nm.
+    lennard_jones : dict or None
+        As for :func:`chain`; with ``cutoff = 2^(1/6) σ`` it is the purely
+        repulsive WCA contact force.
+    """
+    dia = _length(diameter, "diameter")
+    return Particle("SPH", np.zeros((1, 3)), ConstraintSet([], 1), 0.5 * dia,
+                    {"diameter": dia * units.LENGTH, "n_constraints": 0},
+                    residue_name="SPH", lennard_jones=_lennard_jones(lennard_jones))
+
+
 def rigid_dimer(diameter, gap_factor=GAP_FACTOR):
     """RSD: two beads held at d = ``gap_factor`` · D by one distance constraint.
 
@@ -684,20 +720,7 @@ def chain(n, diameter, bond_length, shape="straight", seed=None, lennard_jones=N
     else:
         raise ValueError(f"shape must be 'straight' or 'random', got {shape!r}")
     cons = ConstraintSet([DistanceConstraint(k, k + 1, bond) for k in range(n - 1)], n)
-    lj = None
-    if lennard_jones is not None:
-        params = dict(lennard_jones)
-        unknown = set(params) - {"sigma", "epsilon", "cutoff"}
-        if unknown or not {"sigma", "epsilon"} <= set(params):
-            raise ValueError(
-                "lennard_jones must be a dict with keys 'sigma', 'epsilon' and optionally "
-                f"'cutoff', got {sorted(params)}")
-        cutoff = params.get("cutoff")
-        lj = {
-            "sigma": _length(params["sigma"], "sigma"),
-            "epsilon": _energy(params["epsilon"], "epsilon"),
-            "cutoff": None if cutoff is None else _length(cutoff, "cutoff"),
-        }
+    lj = _lennard_jones(lennard_jones)
     props = _common_properties(cons, n)
     props.update({
         "bond_length": bond * units.LENGTH,

@@ -30,6 +30,7 @@ import openmm.unit as u
 
 from . import accuracy, analysis, dynamics, hshake, scenes
 from .integrator import HSHAKEIntegrator
+from .aggregation import AggregationReporter
 from .reporters import HSHAKEReporter
 
 __all__ = ["main"]
@@ -75,7 +76,7 @@ def _observables(setup, frames, times):
             rows[f"{name}_Q_deg"] = np.degrees(analysis.orientation_angle(frames, idx))
     # from the single-precision DCD frames: limited by their rounding
     rows["dcd_max_relative_residual"] = analysis.compute_constraint_violations(
-        frames, setup.scene.constraints).max(axis=1)
+        frames, setup.scene.constraints).max(axis=1, initial=0.0)
     return rows
 
 
@@ -119,6 +120,36 @@ def _plot(path, setup, rows, solver_log, frames):
     plt.close(fig)
 
 
+def _aggregation_output(out, aggregator, dt):
+    """Cluster sizes over time (CSV + PNG) and a summary of the bonding events."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = np.array([s for s, _ in aggregator.size_history])
+    t = steps * dt.value_in_unit(u.second)
+    largest = np.array([sizes[0] for _, sizes in aggregator.size_history])
+    count = np.array([len(sizes) for _, sizes in aggregator.size_history])
+    mean = np.array([np.mean(sizes) for _, sizes in aggregator.size_history])
+    _write_csv(out / "clusters.csv", {"step": steps, "time_s": t, "n_clusters": count,
+                                      "largest_cluster": largest, "mean_cluster_size": mean})
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.step(t, largest, where="post", label="largest cluster (beads)")
+    ax.step(t, mean, where="post", label="mean cluster size (beads)")
+    ax.step(t, count, where="post", label="number of clusters")
+    ax.set_xlabel("time (s)")
+    ax.set_title(f"aggregation: {len(aggregator.events)} rigid bonds formed")
+    ax.legend(fontsize="small")
+    fig.tight_layout()
+    fig.savefig(out / "clusters.png", dpi=100)
+    plt.close(fig)
+    aggregator.close()
+    return {"bonding_events": len(aggregator.events),
+            "final_cluster_sizes": aggregator.size_history[-1][1] if aggregator.size_history
+            else []}
+
+
 def run(args):
     kwargs = {"platform": args.platform}
     if args.mobility:
@@ -131,9 +162,11 @@ def run(args):
     out = Path(args.output) / setup.name
     out.mkdir(parents=True, exist_ok=True)
 
+    contact = setup.parameters.get("contact_distance")
     integrator = HSHAKEIntegrator(dt, setup.mobility, scheme=scheme, solver=args.solver,
                                   tolerance=tolerance, max_iterations=args.max_iterations,
-                                  platform=args.platform)
+                                  platform=args.platform,
+                                  runtime_constraints=contact is not None)
     platform = openmm.Platform.getPlatformByName(args.openmm_platform)
     sim = app.Simulation(setup.scene.topology, setup.scene.system, integrator, platform)
     sim.context.setPositions(setup.scene.positions)
@@ -143,6 +176,11 @@ def run(args):
         app.PDBxFile.writeFile(setup.scene.topology, setup.scene.positions, fh)
     sim.reporters.append(app.DCDReporter(str(dcd), interval))
     sim.reporters.append(HSHAKEReporter(str(out / "solver.csv"), interval))
+    aggregator = None
+    if contact is not None:  # type-(2) scene: rigid bonds form on contact
+        aggregator = AggregationReporter(integrator, contact, reportInterval=5,
+                                         log=str(out / "bonds.jsonl"))
+        sim.reporters.append(aggregator)
     sim.reporters.append(_Progress(n_steps, max(1, n_steps // 50), enabled=not args.quiet))
     start = time.perf_counter()
     sim.step(n_steps)
@@ -169,8 +207,10 @@ def run(args):
         "seconds_per_step": wall / n_steps, "frames": len(frames),
         "final_max_relative_residual": integrator.last_report.solve.residual,
         "solver_statistics": stats,
-        "files": sorted({p.name for p in out.iterdir()} | {"summary.json"}),
     }
+    if aggregator is not None:
+        summary.update(_aggregation_output(out, aggregator, dt))
+    summary["files"] = sorted({p.name for p in out.iterdir()} | {"summary.json"})
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary, indent=2) if args.json else
           f"{setup.name}: {n_steps} steps of {dt} in {wall:.1f} s "

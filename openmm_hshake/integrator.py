@@ -21,7 +21,7 @@ import openmm.unit as u
 
 from . import constraints as constraints_module
 from . import dynamics, hshake, mobility as mobility_module, units
-from .errors import HSHAKEError, UnsupportedForceError, WallPenetrationError
+from .errors import UnsupportedForceError, WallPenetrationError
 from .results import RunningStatistics
 
 __all__ = ["HSHAKEIntegrator", "restore_integrator"]
@@ -30,6 +30,10 @@ __all__ = ["HSHAKEIntegrator", "restore_integrator"]
 # user sees when the Python class was lost (XML round trip).
 LOST_CLASS_MARKER = "HSHAKE_python_class_lost__call_openmm_hshake_restore_integrator"
 _POSITION_MIRROR = "hshake_positions"
+# Run-time constraints: 6 numbers each (kind, 4 particles, target) in 12
+# per-DOF variables, i.e. room for 6 per particle.
+_RUNTIME_VARIABLES = 12
+_RUNTIME_FIELDS = 6
 
 _MODEL_CODES = {"free_draining": 0, "rpy": 1, "rpy_wall": 2}
 _SCHEME_CODES = {name: k for k, name in enumerate(dynamics.SCHEMES)}
@@ -125,7 +129,8 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
     """
 
     def __init__(self, timestep, mobility, scheme="euler", solver="hshake", tolerance=1e-6,
-                 max_iterations=1000, platform=None, step_halving=0):
+                 max_iterations=1000, platform=None, step_halving=0,
+                 runtime_constraints=False):
         dt = float(units.to_md(timestep, units.TIME, "timestep"))
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"timestep must be positive and finite, got {timestep!r}")
@@ -164,6 +169,14 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         self.addGlobalVariable("hshake_platform", _PLATFORM_CODES[platform])
         self.addGlobalVariable("hshake_step_halving", self._step_halving)
         self.addPerDofVariable(_POSITION_MIRROR, 0.0)
+        self._runtime_capacity = _RUNTIME_VARIABLES * 3 // _RUNTIME_FIELDS \
+            if runtime_constraints else 0
+        self._runtime = []
+        self.addGlobalVariable("hshake_runtime_count", 0)
+        self.addGlobalVariable("hshake_runtime_version", 0)
+        if runtime_constraints:
+            for k in range(_RUNTIME_VARIABLES):
+                self.addPerDofVariable(f"hshake_runtime_{k}", -1.0)
         # Only a plain copy ever runs this: inf − inf poisons the positions.
         m = LOST_CLASS_MARKER
         self.addComputePerDof("x", f"x + {m}*{m} - {m}*{m}")
@@ -204,7 +217,8 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
                     scheme=self._scheme, solver=self._solver,
                     tolerance=self.getConstraintTolerance(),
                     max_iterations=self._max_iterations, platform=self._platform,
-                    step_halving=self._step_halving)
+                    step_halving=self._step_halving,
+                    runtime_constraints=bool(self._runtime_capacity))
 
     def __deepcopy__(self, memo):
         args = self._init_args()
@@ -269,32 +283,151 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         n = system.getNumParticles()
         masses = np.array([system.getParticleMass(i).value_in_unit(u.dalton) for i in range(n)])
         mobile = np.flatnonzero(masses > 0)
-        cs = constraints_module.constraints_from_system(system)
         carrier_groups = set(constraints_module.carrier_force_groups(system))
         mask = self.getIntegrationForceGroups()
         groups = {g for g in range(32) if (mask >> g) & 1} - carrier_groups
-        if len(cs):
-            involved = cs.constrained_particles
-            massless = np.setdiff1d(involved, mobile)
-            if len(massless):
-                raise UnsupportedForceError(
-                    f"particle(s) {massless[:10].tolist()} have mass 0 but take part in "
-                    "constraints; massless particles cannot be constrained")
-        if len(mobile) < n:
-            remap = -np.ones(n, dtype=np.int64)
-            remap[mobile] = np.arange(len(mobile))
-            cs = constraints_module.ConstraintSet(
-                [type(c)(*(int(remap[p]) for p in c.particles), c.target) for c in cs],
-                len(mobile))
-        if len(cs):
-            # impossible or redundant constraint sets fail here, before any step
-            x = context.getState(getPositions=True).getPositions(asNumpy=True)
-            cs.validate(np.asarray(x.value_in_unit(u.nanometer))[mobile])
         mirror = context.getPlatform().getName() not in ("Reference", "CPU")
         self._scene = {"n": n, "mobile": mobile, "all_mobile": len(mobile) == n,
-                       "constraints": cs, "groups": groups, "mirror": mirror,
-                       "last_written": None, "last_x": None}
+                       "system_constraints": list(constraints_module.constraints_from_system(
+                           system)),
+                       "groups": groups, "mirror": mirror, "last_written": None,
+                       "last_x": None, "runtime_version": None}
+        if self._runtime_capacity:
+            self._load_runtime_constraints()
+        x = context.getState(getPositions=True).getPositions(asNumpy=True)
+        self._scene["constraints"] = self._constraint_set(
+            np.asarray(x.value_in_unit(u.nanometer)))
         return self._scene
+
+    def _constraint_set(self, x, runtime=None):
+        """The ConstraintSet the step enforces: System's plus run-time ones, validated.
+
+        Indices are mapped onto the mobile (mass > 0) particles.  Impossible or
+        redundant sets raise :class:`ConstraintGeometryError` here, before
+        any step uses them.
+        """
+        scene = self._scene
+        items = scene["system_constraints"] + list(
+            self._runtime if runtime is None else runtime)
+        mobile = scene["mobile"]
+        involved = sorted({p for c in items for p in c.particles})
+        massless = np.setdiff1d(involved, mobile)
+        if len(massless):
+            raise UnsupportedForceError(
+                f"particle(s) {massless[:10].tolist()} have mass 0 but take part in "
+                "constraints; massless particles cannot be constrained")
+        if not scene["all_mobile"]:
+            remap = -np.ones(scene["n"], dtype=np.int64)
+            remap[mobile] = np.arange(len(mobile))
+            items = [type(c)(*(int(remap[p]) for p in c.particles), c.target) for c in items]
+        cs = constraints_module.ConstraintSet(items, len(mobile))
+        if len(cs):
+            cs.validate(x[mobile])
+        return cs
+
+    # -- constraints that appear during the run (type-(2) simulations) ------
+    @property
+    def constraints(self):
+        """The ConstraintSet in force: the System's plus those added at run time.
+
+        Indices refer to the System's particles.
+        """
+        scene = self._scene or self._bind_scene(self._find_context())
+        return constraints_module.ConstraintSet(
+            scene["system_constraints"] + list(self._runtime), scene["n"])
+
+    @property
+    def runtime_constraints(self):
+        """The constraints added with :meth:`add_constraints`, in order."""
+        return tuple(self._runtime)
+
+    def add_constraints(self, constraints):
+        """Enforce more constraints from the next step on (aggregation, Sec. III).
+
+        Parameters
+        ----------
+        constraints : sequence of DistanceConstraint, AngleConstraint, TorsionConstraint
+            In the System's particle indices, with their targets.
+
+        Raises
+        ------
+        ConstraintGeometryError
+            If the enlarged set would be impossible or redundant at the
+            current positions; nothing is changed then.
+
+        Notes
+        -----
+        Needs ``runtime_constraints=True`` at construction: the added
+        constraints are stored in per-DOF variables of the integrator, so
+        checkpoints and States carry them (a checkpoint taken before a
+        bonding event restores the constraint set of that time).
+        """
+        self._set_runtime(list(self._runtime) + list(constraints))
+
+    def remove_constraints(self, indices):
+        """Stop enforcing the run-time constraints at ``indices`` (of :attr:`runtime_constraints`)."""
+        drop = {int(k) for k in indices}
+        if drop - set(range(len(self._runtime))):
+            raise IndexError(f"run-time constraint indices must lie in [0, {len(self._runtime)})")
+        self._set_runtime([c for k, c in enumerate(self._runtime) if k not in drop])
+
+    def _set_runtime(self, runtime):
+        if not self._runtime_capacity:
+            raise ValueError("this integrator was built without runtime_constraints=True, so it "
+                             "cannot change its constraint set during the run")
+        context = self._find_context()
+        if self._scene is None:
+            self._bind_scene(context)
+        n = self._scene["n"]
+        if len(runtime) > self._runtime_capacity * n:
+            raise ValueError(f"at most {self._runtime_capacity * n} run-time constraints fit "
+                             f"in this integrator's storage, {len(runtime)} requested")
+        x = context.getState(getPositions=True).getPositions(asNumpy=True)
+        cs = self._constraint_set(np.asarray(x.value_in_unit(u.nanometer)), runtime)
+        self._runtime = list(runtime)
+        self._scene["constraints"] = cs
+        self._store_runtime_constraints()
+
+    def _store_runtime_constraints(self):
+        n = self._scene["n"]
+        buffer = np.full((_RUNTIME_VARIABLES, n, 3), 0.0).reshape(-1)
+        rows = np.full((len(self._runtime), _RUNTIME_FIELDS), -1.0)
+        for r, c in enumerate(self._runtime):
+            rows[r, 0] = c.kind_code
+            rows[r, 1:1 + len(c.particles)] = c.particles
+            rows[r, 5] = c.target
+        buffer[:rows.size] = rows.ravel()
+        for k, block in enumerate(buffer.reshape(_RUNTIME_VARIABLES, n, 3)):
+            self.setPerDofVariableByName(f"hshake_runtime_{k}", [openmm.Vec3(*v) for v in block])
+        version = self.getGlobalVariableByName("hshake_runtime_version") + 1
+        self.setGlobalVariableByName("hshake_runtime_version", version)
+        self.setGlobalVariableByName("hshake_runtime_count", len(self._runtime))
+        self._scene["runtime_version"] = version
+
+    def _load_runtime_constraints(self):
+        """Read the run-time constraints back (after loadCheckpoint / loadState)."""
+        count = int(self.getGlobalVariableByName("hshake_runtime_count"))
+        rows = np.concatenate([
+            np.array([list(v) for v in self.getPerDofVariableByName(f"hshake_runtime_{k}")])
+            .reshape(-1) for k in range(_RUNTIME_VARIABLES)])[:count * _RUNTIME_FIELDS]
+        kinds = (constraints_module.DistanceConstraint, constraints_module.AngleConstraint,
+                 constraints_module.TorsionConstraint)
+        runtime = []
+        for row in rows.reshape(count, _RUNTIME_FIELDS):
+            cls = kinds[int(row[0])]
+            runtime.append(cls(*(int(p) for p in row[1:2 + cls.kind_code + 1]), float(row[5])))
+        self._runtime = runtime
+        self._scene["runtime_version"] = self.getGlobalVariableByName("hshake_runtime_version")
+
+    def _sync_runtime_constraints(self, context):
+        if not self._runtime_capacity:
+            return
+        version = self.getGlobalVariableByName("hshake_runtime_version")
+        if version != self._scene["runtime_version"]:  # a checkpoint or State was loaded
+            self._load_runtime_constraints()
+            x = context.getState(getPositions=True).getPositions(asNumpy=True)
+            self._scene["constraints"] = self._constraint_set(
+                np.asarray(x.value_in_unit(u.nanometer)))
 
     # -- positions with full precision ------------------------------------
     def _positions(self, context, state):
@@ -344,6 +477,7 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
 
     def _one_step(self, context):
         scene = self._scene
+        self._sync_runtime_constraints(context)
         state = context.getState(getPositions=True, getForces=True, groups=scene["groups"])
         x_all = self._positions(context, state)
         f_all = np.array(state.getForces(asNumpy=True).value_in_unit(units.FORCE))
@@ -422,6 +556,9 @@ def restore_integrator(integrator):
                            tolerance=integrator.getConstraintTolerance(),
                            max_iterations=int(names["hshake_max_iterations"]),
                            platform=platform,
-                           step_halving=int(names.get("hshake_step_halving", 0)))
+                           step_halving=int(names.get("hshake_step_halving", 0)),
+                           runtime_constraints=any(
+                               integrator.getPerDofVariableName(k) == "hshake_runtime_0"
+                               for k in range(integrator.getNumPerDofVariables())))
     new.setIntegrationForceGroups(integrator.getIntegrationForceGroups())
     return new

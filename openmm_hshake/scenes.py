@@ -164,8 +164,39 @@ def friction_chain(mobility="rpy_wall", platform=None, n_beads=5, height_over_le
                        "height": height, "force_per_bead": SEDIMENTATION_FORCE})
 
 
+def aggregation(mobility="rpy_wall", platform=None, n_spheres=36, seed=7,
+                contact_factor=1.15):
+    """Type-(2) run: free spheres sedimenting onto a wall bond rigidly on contact.
+
+    ``n_spheres`` spheres start at random non-overlapping positions 1.5 D to
+    12 D above the wall in a 4 D × 4 D patch; gravity −ẑ, a soft repulsive
+    wall (k_B T over 0.3 D, so that δt = 0.01 s stays stable), WCA contact repulsion (σ = D, ε = k_B T); two beads of
+    different clusters closer than ``contact_factor`` · D bond rigidly
+    (:class:`openmm_hshake.aggregation.AggregationReporter`).  Euler,
+    δt = 0.01 s.
+    """
+    rng = np.random.default_rng(seed)
+    d = DIAMETER.value_in_unit(u.nanometer)
+    points = []
+    while len(points) < n_spheres:
+        p = np.array([rng.uniform(0, 4 * d), rng.uniform(0, 4 * d), rng.uniform(1.5 * d, 12 * d)])
+        if all(np.linalg.norm(p - q) > 1.3 * d for q in points):
+            points.append(p)
+    wca = dict(sigma=DIAMETER, epsilon=TEMPERATURE, cutoff=2 ** (1 / 6) * DIAMETER)
+    template = builders.sphere(DIAMETER, lennard_jones=wca)
+    scene = builders.Scene(template.bead_radius)
+    for p in points:
+        scene.add(template, center=tuple(p))
+    groups = {"suspension": list(range(n_spheres))}
+    scene.add_gravity(SEDIMENTATION_FORCE)
+    scene.add_wall_repulsion(0.0, 1.0 * TEMPERATURE, 0.3 * DIAMETER)  # soft: stable at δt
+    return SceneSetup("aggregation", aggregation.__doc__.strip().splitlines()[0], scene,
+                      _mobility(mobility, platform), 0.01 * u.second, "euler", 1e-6, 1500,
+                      groups, {"contact_distance": contact_factor * DIAMETER})
+
+
 SCENES = {"chain32": chain32, "sedimenting-pair": sedimenting_pair, "dimer-wall": dimer_wall,
-          "friction-chain": friction_chain}
+          "friction-chain": friction_chain, "aggregation": aggregation}
 
 
 def make_scene(name, **kwargs):
