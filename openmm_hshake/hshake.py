@@ -145,49 +145,46 @@ def _raise_singular(constraints, k, x):
         constraint_index=k, particle_indices=particles)
 
 
-def _raw_residuals(constraints, x):
-    """|σ_k|/scale_k at x without any validation (NaN/inf where undefined)."""
-    cs = constraints
-    with np.errstate(all="ignore"):
-        if not np.isfinite(x[cs.constrained_particles]).all():
-            return np.full(len(cs), np.inf)
-        sigma = cs.kernels.constraint_values(x, cs.kinds, cs.indices, cs.targets)
-        rel = np.abs(sigma) / cs.scales
-    return np.where(np.isfinite(rel), rel, np.inf)
-
-
 class _DivergenceGuard:
     """Stops an iterative solve whose residual runs away (see :data:`DIVERGENCE_FACTOR`).
 
     Without it a diverging Gauss–Seidel or Newton iteration runs on until its
     positions overflow, and the overflow is then misreported as a singular
-    linearisation (or as non-finite positions).
+    linearisation (or as non-finite positions).  :meth:`check` returns the
+    raw constraint values, so that the caller's convergence test needs no
+    second evaluation.
     """
 
     def __init__(self, constraints, x_pred, solver, tolerance):
-        self.cs = constraints
+        cs = self.cs = constraints
         self.solver = solver
         self.tolerance = tolerance
-        self.distance = constraints.kinds == DISTANCE
-        rel = _raw_residuals(constraints, x_pred)
-        self.start = float(rel.max()) if len(rel) else 0.0
-        growth = float(rel[self.distance].max()) if self.distance.any() else 0.0
-        self.bound = DIVERGENCE_FACTOR * max(1.0, growth)
+        # weight 1/d² on distances, 0 on angles and torsions: a NaN or inf
+        # value of any constraint still makes the weighted maximum NaN
+        self.weight = np.where(cs.kinds == DISTANCE, 1.0 / cs.scales, 0.0)
+        sigma = self.values(x_pred)
+        with np.errstate(all="ignore"):
+            self.start = float(np.max(np.abs(sigma) / cs.scales, initial=0.0))
+            growth = float(np.max(np.abs(sigma) * self.weight, initial=0.0))
+        self.bound = DIVERGENCE_FACTOR * max(1.0, growth) if np.isfinite(growth) else np.inf
 
-    def diverged(self, x):
-        rel = _raw_residuals(self.cs, x)
-        if not np.isfinite(rel).all() or (self.distance.any()
-                                           and rel[self.distance].max() > self.bound):
-            return rel
-        return None
+    def values(self, x):
+        cs = self.cs
+        return cs.kernels.constraint_values(x, cs.kinds, cs.indices, cs.targets)
 
     def check(self, x, nit, gamma, products=0, krylov=0):
-        """Raise ConvergenceError (status 5) if the iterate x has diverged."""
-        rel = self.diverged(x)
-        if rel is None:
-            return
+        """σ(x), unvalidated; raises ConvergenceError (status 5) if x has diverged."""
+        sigma = self.values(x)
+        with np.errstate(all="ignore"):
+            worst = np.max(np.abs(sigma) * self.weight, initial=0.0)
+        if worst <= self.bound:  # False for NaN
+            return sigma
         cs = self.cs
-        k = int(np.argmax(rel))
+        with np.errstate(all="ignore"):
+            rel = np.abs(sigma) / cs.scales
+        rel = np.where(np.isfinite(rel), rel, np.inf)
+        k = int(np.argmax(np.where(cs.kinds == DISTANCE, rel, 0.0))) \
+            if np.isfinite(rel).all() else int(np.argmax(rel))
         particles = tuple(int(p) for p in cs.indices[k] if p >= 0)
         residual = float(rel[k])
         result = ConstraintSolveResult.make(
@@ -228,9 +225,12 @@ def _hshake(x, corr, tol, max_iterations, kernels, stage_two, solver, guard):
             far = corr.full_displacement(gamma) - corr.local_displacement(gamma)
             products += 1
             x[constrained] += far[constrained]
-        guard.check(x, nit, total, products)
-        if stage_two and np.all(np.abs(cs.values(x)) < tol):
-            return x, total, nit, products, 0
+            sigma = guard.check(x, nit, total, products)
+            if np.all(np.abs(sigma) < tol) and np.all(np.abs(cs.values(x)) < tol):
+                return x, total, nit, products, 0
+        elif nit % 8 == 0:
+            # without stage II a sweep costs no more than the check: check now and then
+            guard.check(x, nit, total, products)
     return x, total, max_iterations, products, 1
 
 
@@ -265,7 +265,7 @@ def _block_matrix(mobility, x, subset):
 
 
 #: Constrained particles above which "newton" goes matrix-free (Krylov).
-DENSE_LIMIT = 1500
+DENSE_LIMIT = 400
 
 
 class _GlobalSystem:
@@ -407,9 +407,18 @@ def _global_solve(x, corr, tol, max_iterations, solver, newton, guard):
 
 
 def _lu_factor(a):
+    import warnings
+
     import scipy.linalg
 
-    return scipy.linalg.lu_factor(a, check_finite=True)
+    # scipy only warns about an exactly singular matrix: make it the LinAlgError
+    # the callers turn into a ConstraintGeometryError
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", scipy.linalg.LinAlgWarning)
+        try:
+            return scipy.linalg.lu_factor(a, check_finite=True)
+        except scipy.linalg.LinAlgWarning as exc:
+            raise np.linalg.LinAlgError(str(exc)) from None
 
 
 def _lu_solve(lu, b):
@@ -466,6 +475,12 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
     x = np.array(x_pred, dtype=np.float64, copy=True)
     cs = constraints
     l = len(cs)
+    if not np.isfinite(x).all():
+        bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
+        raise NonFinitePositionError(
+            f"{solver}: the predicted positions of particle(s) {bad[:10].tolist()} are not "
+            "finite (the predictor overflowed: the forces or the time step are far too large)",
+            bad)
     if l == 0 or solver == "direct":
         residual, worst, particles = _worst(cs, x)
         status = 4 if l == 0 else 0
@@ -473,12 +488,6 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
             status, solver=solver, nit=0, residual=residual, worst_constraint=worst,
             worst_particles=particles, multipliers=np.zeros(l))
         return x, result
-    if not np.isfinite(x).all():
-        bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
-        raise NonFinitePositionError(
-            f"{solver}: the predicted positions of particle(s) {bad[:10].tolist()} are not "
-            "finite (the predictor overflowed: the forces or the time step are far too large)",
-            bad)
     tol = float(tolerance) * cs.scales
     kernels = constraint_kernels(platform if platform is not None else mobility.platform)
     corr = correction if correction is not None else LocalCorrection(x0, cs, mobility, dt)
@@ -499,6 +508,11 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
     if solver != "shake_star" and hi and len(free) and status == 0:
         x[free] = x_pred[free] + corr.full_displacement(gamma)[free]
         products += 1
+        if not np.isfinite(x[free]).all():
+            bad = free[~np.isfinite(x[free]).all(axis=1)]
+            raise NonFinitePositionError(
+                f"{solver}: the second part (Eq. 51) moved the unconstrained particle(s) "
+                f"{bad[:10].tolist()} to non-finite positions", bad)
     residual, worst, particles = _worst(cs, x)
     result = ConstraintSolveResult.make(
         status, solver=solver, nit=nit, residual=residual, worst_constraint=worst,
