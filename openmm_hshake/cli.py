@@ -9,6 +9,13 @@
     a grid against a converged reference run; prints a table and the
     observed orders, writes CSV, JSON and a PNG (Pareto front marked) into
     ``OUTPUT/`` (:func:`openmm_hshake.accuracy.error_vs_time`).
+``openmm-hshake reproduce NAME [--output DIR] [--json] [--quick]``
+    Regenerate a result of the paper (``table-iv``, ``table-v``,
+    ``pair-rsd``, ``pair-rsq``, ``tilted-wall-rsd``, ``tilted-wall-rsq``,
+    ``chain32``) into ``DIR/NAME/``: one CSV per table, PNG figures and
+    ``summary.json``; prints the tables next to the paper's values
+    (:mod:`openmm_hshake.reproduce`).  ``--quick`` runs the short version of
+    the same claims; the exit status is 1 if a check fails.
 ``openmm-hshake scenes``
     List the scenes.
 ``openmm-hshake check``
@@ -270,6 +277,23 @@ def error_vs_time(args):
     return 0
 
 
+def reproduce(args):
+    from . import reproduce as rep
+
+    out = Path(args.output) / args.name
+    say = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    result = rep.reproduce(args.name, output=out, quick=args.quick, progress=say)
+    if args.json:
+        summary = {"name": result.name, "quick": result.quick, "passed": result.passed,
+                   "wall_time_s": result.wall_time_s, "summary": result.summary,
+                   "checks": result.checks, "files": sorted(str(p) for p in out.iterdir())}
+        print(json.dumps(rep._json_value(summary), indent=1))
+    else:
+        print(result.format())
+        print(f"files in {out}/")
+    return 0 if result.passed else 1
+
+
 def check(args):
     from .mobility import RPY, RPYWall
     from .platforms import available_platforms, platform_load_failures
@@ -379,6 +403,17 @@ def main(argv=None):
     p.add_argument("--output", default="out", help="output folder")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.set_defaults(func=run_sweep)
+    from .reproduce import REPRODUCTIONS
+
+    p = sub.add_parser("reproduce", help="regenerate a result of the paper (tables, figures)")
+    p.add_argument("name", choices=list(REPRODUCTIONS),
+                   help="; ".join(f"{k}: {v.description}" for k, v in REPRODUCTIONS.items()))
+    p.add_argument("--output", default="out", help="output folder (files go to OUTPUT/NAME/)")
+    p.add_argument("--json", action="store_true", help="print the key figures as JSON")
+    p.add_argument("--quick", action="store_true",
+                   help="the short (CI) version of the same claims")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=reproduce)
     p = sub.add_parser("scenes", help="list the scenes")
     p.set_defaults(func=lambda a: print("\n".join(f"{k:18s} {v}" for k, v in
                                                   scenes.describe().items())) or 0)

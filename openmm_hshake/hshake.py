@@ -47,7 +47,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import ConstraintGeometryError, ConvergenceError, NonFinitePositionError
-from .constraints import DISTANCE, constraint_kernels
+from .constraints import ANGLE, DISTANCE, TORSION, constraint_kernels
 from .results import ConstraintSolveResult
 
 __all__ = ["SOLVERS", "solve", "projected_velocities", "LocalCorrection", "scatter_to_particles",
@@ -145,6 +145,45 @@ def _raise_singular(constraints, k, x):
         constraint_index=k, particle_indices=particles)
 
 
+def _bond_angles(x, a, b, c):
+    """Angles a-b-c at b (radians) for index arrays, atan2 form."""
+    u, v = x[a] - x[b], x[c] - x[b]
+    return np.arctan2(np.linalg.norm(np.cross(u, v), axis=-1), np.einsum("ij,ij->i", u, v))
+
+
+def _singularity_note(constraints, x):
+    """A note naming the angle or torsion closest to its singular (straight) geometry.
+
+    Empty unless some angle constraint, or a bond angle of a torsion, lies
+    within 1° of 0 or 180° at ``x``: there the linearised correction fails for
+    all but tiny steps, and the motion itself may drive the constraint onto
+    the singularity, which no time step gets past.
+    """
+    cs = constraints
+    idx = cs.indices
+    margin = np.full(len(cs), np.inf)
+    with np.errstate(all="ignore"):
+        ang = np.flatnonzero(cs.kinds == ANGLE)
+        if ang.size:
+            phi = _bond_angles(x, idx[ang, 0], idx[ang, 1], idx[ang, 2])
+            margin[ang] = np.minimum(phi, np.pi - phi)
+        tor = np.flatnonzero(cs.kinds == TORSION)
+        if tor.size:
+            at_b = _bond_angles(x, idx[tor, 0], idx[tor, 1], idx[tor, 2])
+            at_c = _bond_angles(x, idx[tor, 1], idx[tor, 2], idx[tor, 3])
+            margin[tor] = np.minimum(np.minimum(at_b, np.pi - at_b),
+                                     np.minimum(at_c, np.pi - at_c))
+    margin = np.where(np.isfinite(margin), margin, np.inf)
+    if not len(cs) or margin.min() > np.radians(1.0):
+        return ""
+    k = int(np.argmin(margin))
+    what = "angle" if cs.kinds[k] == ANGLE else "bond angle"
+    return (f"; note: at the start of the step {cs.describe(k)} has its {what} "
+            f"{np.degrees(margin[k]):.3g} degrees from straight (0 or 180 degrees), where its "
+            "linearisation is singular: a shorter step helps only if the motion does not "
+            "drive it there")
+
+
 class _DivergenceGuard:
     """Stops an iterative solve whose residual runs away (see :data:`DIVERGENCE_FACTOR`).
 
@@ -155,8 +194,9 @@ class _DivergenceGuard:
     second evaluation.
     """
 
-    def __init__(self, constraints, x_pred, solver, tolerance):
+    def __init__(self, constraints, x_pred, solver, tolerance, x0=None):
         cs = self.cs = constraints
+        self.x0 = x0
         self.solver = solver
         self.tolerance = tolerance
         # weight 1/d² on distances, 0 on angles and torsions: a NaN or inf
@@ -197,7 +237,7 @@ class _DivergenceGuard:
             f"constraint {k} ({cs[k].kind} on particles {particles}) {grown}, from a largest "
             f"{self.start:.3e} at the predicted positions (tolerance {self.tolerance:g}); the "
             "time step is too long for the linearised correction: reduce it or enable step "
-            "halving", result)
+            "halving" + ("" if self.x0 is None else _singularity_note(cs, self.x0)), result)
 
 
 def _hshake(x, corr, tol, max_iterations, kernels, stage_two, solver, guard):
@@ -492,7 +532,7 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
     kernels = constraint_kernels(platform if platform is not None else mobility.platform)
     corr = correction if correction is not None else LocalCorrection(x0, cs, mobility, dt)
     hi = mobility.has_hydrodynamic_interactions
-    guard = _DivergenceGuard(cs, x, solver, tolerance)
+    guard = _DivergenceGuard(cs, x, solver, tolerance, x0=corr.x0)
     krylov, blocks = 0, 1
     if solver in ("coupled", "newton"):
         x, gamma, nit, system, status = _global_solve(x, corr, tol, max_iterations, solver,
@@ -521,8 +561,8 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
     if status != 0:
         raise ConvergenceError(
             f"{solver} did not converge in {nit} iterations: constraint {worst} on particles "
-            f"{particles} has relative residual {residual:.3e} (tolerance {tolerance:g})",
-            result)
+            f"{particles} has relative residual {residual:.3e} (tolerance {tolerance:g})"
+            + _singularity_note(cs, corr.x0), result)
     return x, result
 
 

@@ -46,7 +46,7 @@ def free_rpy_blocks(rij, a, eta):
 
     # translation-translation, prefactor 1/(6πηa)
     s = r / a
-    ss = np.where(self_, 1.0, s)
+    ss = np.where(far, s, 1.0)  # far-field branches only: no overflow for r << a
     f_tt = np.where(far, 0.75 / ss + 0.5 / ss**3, 1.0 - 9.0 * s / 32.0)
     g_tt = np.where(far, 0.75 / ss - 1.5 / ss**3, 3.0 * s / 32.0)
     uf = (f_tt[:, None, None] * eye + g_tt[:, None, None] * ee) / (6.0 * np.pi * eta * a)
@@ -59,7 +59,7 @@ def free_rpy_blocks(rij, a, eta):
     # rotation-translation: W_i = F_j × r_ij · c(r) = -c(r) [r_ij]× F_j
     c = np.where(
         far,
-        1.0 / (8.0 * np.pi * eta * safe_r**3),
+        1.0 / (8.0 * np.pi * eta * np.where(far, r, 1.0)**3),
         (1.0 - 3.0 * s / 8.0) / (16.0 * np.pi * eta * a**3),
     )
     wf = -c[:, None, None] * _cross_matrix(rij)
