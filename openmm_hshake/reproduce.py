@@ -644,7 +644,7 @@ def friction_table(which="v", quick=False, output=None, progress=None, sizes=Non
     columns = ["N", "C Eq.63", "paper C", "diff %", "Eq.62", "paper", "diff %", "Eq.58",
                "paper", "diff %", "C*", "paper", "diff %", "<Ω_y> rad/s", "paper", "diff %",
                "Ω_y a/U_x", "paper", "U_x D/s", "paper", "diff %", "max|U_z| D/s", "iterations",
-               "paper"]
+               "paper", "C*/C − 1 %", "paper"]
     table = []
     for r in rows:
         p = paper[r["N"]]
@@ -655,7 +655,8 @@ def friction_table(which="v", quick=False, output=None, progress=None, sizes=Non
                       0.5 * r["omega_y"] / r["U_x"],
                       None if p["omega_y"] is None else 0.5 * p["omega_y"] / p["U_x"],
                       r["U_x"], p["U_x"], _pct(r["U_x"], p["U_x"]), r["U_z_max"],
-                      r["iterations"], p["iterations"]])
+                      r["iterations"], p["iterations"], _pct(r["C63_star"], r["C63"]),
+                      _pct(p["C_star"], p["C"])])
     result.tables.append(Table(
         f"table_{which}", f"Table {which.upper()} reproduced, next to the paper", columns,
         table, settings,
@@ -1028,7 +1029,8 @@ def sedimenting_pair(particle="rsd", quick=False, output=None, progress=None):
         "periods", f"{particle.upper()} pair in unbounded fluid: periods of the motion",
         ["R/a(t0)", "δt s", "R_max/a", "T_half s (Q: 0→90°)", "W_half/a", "T s (Q: 0→180°)",
          "W/a", "mean fall speed a/s", "iterations/step", "wall s"], rows, settings,
-        [f"paper (Fig. 4, unbounded, R/a = 3): W_u = {paper['W_u']} a, T_u = {paper['T_u']} s"
+        [f"paper (Fig. 4, unbounded, R/a = 3): W_u = {paper['W_u']} a, T_u = {paper['T_u']} s, "
+         f"W_u/T_u = {paper['W_u'] / paper['T_u']:.4g} a/s"
          if paper["W_u"] else "the paper gives no period for the RSQ pair",
          "T and W: time and fall (centre of mass, in a) until the axes have turned by 180°, "
          "when the pair is back at R/a(t0) (a full period); T_half, W_half: until the first "
