@@ -89,8 +89,8 @@ class Problem:
         Potential energy whose forces are ``forces`` (for the gradient-flow
         check), or None.
     invariant : callable or None
-        ``invariant(problem, x_prev, x_new, dt) -> str or None``: a message
-        when the step broke the case's physics.
+        ``invariant(problem, x_prev, x_new, dt, report) -> str or None``: a
+        message when the step broke the case's physics.
     dt_start : float
         A δt (ps) that the search starts from.
     max_iterations : int
@@ -187,7 +187,7 @@ def run_trial(problem, dt, n_steps, solver="hshake", max_halvings=0, max_iterati
         elif problem.mobility.has_wall and (x_new[:, 2] < 0.0).any():
             message = ("below the wall", f"bead at z = {x_new[:, 2].min():.4g} nm returned")
         elif problem.invariant is not None:
-            broken = problem.invariant(problem, x, x_new, dt)
+            broken = problem.invariant(problem, x, x_new, dt, report)
             if broken:
                 message = ("invariant broken", broken)
         if message is None and problem.energy is not None:
@@ -279,7 +279,7 @@ def wall_dimer_pushed(gap, platform=None):
                    x, _constant(f), rpy_wall(platform), cs, energy=_linear_energy(f))
 
 
-def _centroid_fixed(problem, x_prev, x_new, dt):
+def _centroid_fixed(problem, x_prev, x_new, dt, report=None):
     c0, c1 = x_prev.mean(axis=0), x_new.mean(axis=0)
     if np.linalg.norm(c1 - c0) > 1e-9 * DIAMETER:
         return f"centroid of the symmetric pair moved by {np.linalg.norm(c1 - c0) / DIAMETER:.3g} D"
@@ -433,7 +433,7 @@ def _cluster_template(n, seed):
     return builders.rigid_cluster(np.array(pts), DIAMETER)
 
 
-def _moves_rigidly(problem, x_prev, x_new, dt):
+def _moves_rigidly(problem, x_prev, x_new, dt, report=None):
     change = np.abs(_pair_distances(x_new) - problem.pair_distances0).max() / DIAMETER
     if change > 1e-4:
         return f"a pair distance of the rigid cluster changed by {change:.3g} D"
@@ -453,10 +453,10 @@ def rigid_cluster(n=50, platform=None, seed=7):
     return problem
 
 
-def _second_part_flow(problem, x_prev, x_new, dt):
+def _second_part_flow(problem, x_prev, x_new, dt, report=None):
     """The whole displacement is δt μ(x0)(F + λ ∇σ(x0)) for one λ (Euler, one constraint)."""
-    if problem.scheme != "euler":
-        return None  # the RK4 predictor is not μ(x0)F
+    if problem.scheme != "euler" or (report is not None and report.n_substeps > 1):
+        return None  # the RK4 predictor, or halved sub-steps, are not one μ(x0)F step
     mob, cs = problem.mobility, problem.constraints
     grad = cs.gradients(x_prev)
     g = np.zeros_like(x_prev)

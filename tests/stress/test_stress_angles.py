@@ -125,6 +125,7 @@ def test_motion_that_straightens_a_torsion_bond_angle_fails_at_the_same_time():
         assert "from straight" in trial.failure["message"]
         times.append(trial.failure["step"] * dt_s)
     assert times[0] == pytest.approx(times[1], abs=0.01)
+    assert 0.09 < times[0] < 0.13
     x, report = None, None
     with pytest.raises(ConvergenceError):
         x = problem.x0
