@@ -1,0 +1,81 @@
+"""Files written by release 0.1.0 restore and continue identically.
+
+``tests/data/release_0_1_0`` holds, for cases that span every mobility model,
+scheme, solver and platform code that 0.1.0 serialised, the System, the
+integrator and a State as XML, a Reference-platform checkpoint, and the
+positions that the 0.1.0 integrator reached after a few more steps
+(``generate.py`` there says how they were made).  The independent reference
+is that earlier release's own trajectory: a serialised code that changed
+meaning (a model, scheme, solver or platform renumbered) restores another
+integrator, which takes different steps.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import openmm
+import openmm.unit as u
+import pytest
+
+from openmm_hshake import HSHAKEIntegrator, restore_integrator
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "release_0_1_0"
+META = json.loads((DATA / "release.json").read_text())
+CASES = sorted(META["cases"])
+
+
+def _load(name):
+    folder = DATA / name
+    system = openmm.XmlSerializer.deserialize((folder / "system.xml").read_text())
+    plain = openmm.XmlSerializer.deserialize((folder / "integrator.xml").read_text())
+    integrator = restore_integrator(plain)
+    context = openmm.Context(system, integrator, openmm.Platform.getPlatformByName("Reference"))
+    return folder, integrator, context
+
+
+def _check_continuation(folder, integrator, context):
+    expected = np.load(folder / "continued.npz")
+    integrator.step(META["steps"])
+    state = context.getState(getPositions=True)
+    x = np.asarray(state.getPositions(asNumpy=True).value_in_unit(u.nanometer))
+    # same operations in the same order: equal to rounding
+    np.testing.assert_allclose(x, expected["positions"], rtol=1e-12, atol=1e-9)
+    assert context.getStepCount() == int(expected["step"])
+    assert state.getTime().value_in_unit(u.picosecond) == pytest.approx(
+        float(expected["time_ps"]), rel=1e-14)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_xml_restores_the_same_integrator(name):
+    _, integrator, _ = _load(name)
+    case = META["cases"][name]
+    assert isinstance(integrator, HSHAKEIntegrator)
+    assert (integrator.solver, integrator.scheme, integrator.mobility.model) == (
+        case["solver"], case["scheme"], case["model"])
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_saved_state_continues_identically(name):
+    folder, integrator, context = _load(name)
+    state = openmm.XmlSerializer.deserialize((folder / "state.xml").read_text())
+    context.setState(state)
+    _check_continuation(folder, integrator, context)
+
+
+@pytest.mark.skipif(openmm.__version__ != META["openmm"],
+                    reason=f"OpenMM checkpoints are specific to the OpenMM version; these were "
+                           f"written by OpenMM {META['openmm']} (the State XML test covers "
+                           "the rest)")
+@pytest.mark.parametrize("name", CASES)
+def test_checkpoint_continues_identically(name):
+    folder, integrator, context = _load(name)
+    context.loadCheckpoint((folder / "checkpoint.chk").read_bytes())
+    _check_continuation(folder, integrator, context)
+
+
+def test_runtime_constraints_come_back_from_the_state():
+    folder, integrator, context = _load("runtime_constraints")
+    context.setState(openmm.XmlSerializer.deserialize((folder / "state.xml").read_text()))
+    integrator.step(1)
+    assert len(integrator.runtime_constraints) == 2
