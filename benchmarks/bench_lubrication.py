@@ -4,7 +4,7 @@ One mobility evaluation at fresh positions (what a time step needs: the
 torque-free velocities U = M F), for suspensions of rigid-dimer-like bead
 pairs (surface gap 0.01 a within a pair, the pairs 0.05…1 a above the wall
 and apart) of N = 32, 100, 200, 1000 beads on the cpu platform.  Up to
-``lubrication.DENSE_LIMIT`` beads the lubricated model forms M densely
+``lubrication.DENSE_BEAD_LIMIT`` beads the lubricated model forms M densely
 (one Cholesky solve of the 6N×6N resistance with stresslets, one LU of
 I + M_ff ΔR without); above it, without stresslets only, GMRES on
 (I + M_ff ΔR) u = M_ff f with matrix-free far-field products.
@@ -18,7 +18,8 @@ import numpy as np
 
 from common import Benchmark, machine_info, make_parser
 
-from openmm_hshake import LubricatedRPYWall, RPYWall, lubrication
+from openmm_hshake import LubricatedRPYWall, RPYWall
+from openmm_hshake.hydro import lubricated as lubrication
 
 
 def suspension(n, seed=0):
@@ -54,7 +55,7 @@ def main():
 
         rpb = RPYWall(1.0, 1.0, platform="cpu")
         base = bench.run(f"RPYWall apply N={n}", lambda: rpb.apply(fresh(), f), n=n)
-        dense = n <= lubrication.DENSE_LIMIT
+        dense = n <= lubrication.DENSE_BEAD_LIMIT
         for stresslets in ((True, False) if dense else (False,)):
             lub = LubricatedRPYWall(1.0, 1.0, stresslets=stresslets, platform="cpu")
             mode = "dense" if dense else "gmres"

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from openmm_hshake.accuracy import observed_orders, rpy_chain5
+from openmm_hshake.studies.accuracy import observed_orders, rpy_chain5
 from openmm_hshake.constraints import (AngleConstraint, ConstraintSet, DistanceConstraint,
                                        TorsionConstraint)
 from openmm_hshake.mobility import RPYWall
@@ -23,7 +23,7 @@ STEPS = [10, 20, 40, 80]
 
 
 def flexible_chain():
-    """The 5-bead RPY chain of :func:`openmm_hshake.accuracy.rpy_chain5`, δt = 0.2/μ0."""
+    """The 5-bead RPY chain of :func:`openmm_hshake.studies.accuracy.rpy_chain5`, δt = 0.2/μ0."""
     p = rpy_chain5()
     return p.x0, p.force_fn, p.mobility, p.constraints, 0.2 / p.mobility.stokes_mobility
 

@@ -30,7 +30,7 @@ from axisymmetric_oracle import axial_chain_friction  # noqa: E402
 from openmm_hshake import (RPY, LubricatedRPY, LubricatedRPYWall, RPYWall,  # noqa: E402
                            sphere_wall, two_sphere)
 from openmm_hshake.analysis import friction_eq62  # noqa: E402
-from openmm_hshake.reproduce import PAPER_TABLE_IV, PAPER_TABLE_V  # noqa: E402
+from openmm_hshake.studies.paper.data import PAPER_TABLE_IV, PAPER_TABLE_V  # noqa: E402
 
 MU0 = 1.0 / (6.0 * np.pi)
 

@@ -35,7 +35,8 @@ values 1/(6πηa) (translation) and 1/(8πηa³) (rotation); "err %" is
 
 The two-sphere table (``equal_spheres.txt``, Pecnut/stokesian-dynamics, MIT,
 with provenance in its README) is looked for in ``--table``, then
-``$OPENMM_HSHAKE_TWO_SPHERE_TABLE``, ``tests/data/two_sphere_resistance/``,
+``$OPENMM_HSHAKE_TWO_SPHERE_TABLE``, then the package copy
+``openmm_hshake/hydro/data/two_sphere_resistance/`` (via ``importlib.resources``),
 ``shared/data/two_sphere_resistance/`` and ``../shared/data/...``.
 
 References
@@ -59,6 +60,7 @@ import math
 import os
 import sys
 import time
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -68,10 +70,12 @@ sys.path.insert(0, str(ROOT))
 
 from openmm_hshake import RPY, RPYWall  # noqa: E402
 from openmm_hshake.analysis import friction_eq58, friction_eq62  # noqa: E402
+from openmm_hshake.studies.paper import data as paper_data  # noqa: E402
 
 TABLE_NAME = "equal_spheres.txt"
 TABLE_CANDIDATES = (
-    ROOT / "tests" / "data" / "two_sphere_resistance" / TABLE_NAME,
+    Path(str(resources.files("openmm_hshake.hydro")
+             / "data" / "two_sphere_resistance" / TABLE_NAME)),
     ROOT / "shared" / "data" / "two_sphere_resistance" / TABLE_NAME,
     ROOT.parent / "shared" / "data" / "two_sphere_resistance" / TABLE_NAME,
 )
@@ -515,25 +519,16 @@ def two_spheres(table_path, platform):
 # ===========================================================================
 # 3. chains, Kutteh (2004) Tables IV and V
 # ===========================================================================
-#: OCR reading of Table V (H = 10 L): N, C [Eq. 63], Eq. 62, Eq. 58, C*, U_x (D/s), iterations I.
-PAPER_TABLE_V = tuple(tuple(Quoted(x) for x in row.split()) for row in """
-5   2.0840  2.0840  2.0840  2.0494  1.3062  15
-10  3.116   3.116   3.116   3.0270  1.747   25
-15  4.0348  4.0348  4.0348  3.9064  2.0240  22
-20  4.890   4.890   4.890   4.733   2.227   31
-25  5.7025  5.7025  5.7025  5.524   2.387   41
-30  6.484   6.484   6.484   6.288   2.519   55
-""".strip().splitlines())
-#: OCR reading of Table IV (H = (0.5 + 1e-6) D): N, C [Eq. 63], Eq. 62, Eq. 58, C*, <Ω_y> (rad/s),
+#: Kutteh's Tables V and IV, the digits as printed (from :mod:`openmm_hshake.studies.paper.data`,
+#: where the paper's numbers live).
+#: Table V (H = 10 L): N, C [Eq. 63], Eq. 62, Eq. 58, C*, U_x (D/s), iterations I (its
+#: ⟨Ω_y⟩ column, printed "~0", is left out here).
+PAPER_TABLE_V = tuple(tuple(Quoted(x) for k, x in enumerate(row.split()) if k != 5)
+                      for row in paper_data.TABLE_V_TEXT.strip().splitlines())
+#: Table IV (H = (0.5 + 1e-6) D): N, C [Eq. 63], Eq. 62, Eq. 58, C*, <Ω_y> (rad/s),
 #: U_x (D/s), iterations I.
-PAPER_TABLE_IV = tuple(tuple(Quoted(x) for x in row.split()) for row in """
-5   33.616    33.616    35.549   33.515    0.0361  0.0810  11
-10  65.964    65.964    69.972   65.8078   0.0374  0.0825  32
-15  98.295    98.295    104.381  98.119    0.0378  0.0831  56
-20  130.6209  130.6209  138.786  130.435   0.0380  0.0834  81.5
-25  162.944   162.944   173.189  162.753   0.0382  0.0835  107.75
-30  195.266   195.266   207.591  195.0707  0.0383  0.0836  128.75
-""".strip().splitlines())
+PAPER_TABLE_IV = tuple(tuple(Quoted(x) for x in row.split())
+                       for row in paper_data.TABLE_IV_TEXT.strip().splitlines())
 #: Sec. IV: D = 1 µm, η = 1e-3 Pa·s, sedimentation force F_s per sphere.
 D_SI, ETA_SI, FS_SI = 1e-6, 1e-3, 5.1313e-15
 

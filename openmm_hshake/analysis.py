@@ -30,7 +30,8 @@ import openmm.app as app
 import openmm.unit as u
 
 from . import units
-from .constraints import Constraint, ConstraintSet, constraints_from_system
+from .constraints import Constraint, ConstraintSet
+from .openmm.carriers import constraints_from_system
 
 __all__ = [
     "positions_array",
@@ -106,22 +107,30 @@ def center_of_mass(traj, indices=None, masses=None):
 
     Parameters
     ----------
-    traj : mdtraj.Trajectory or array_like, shape (n_frames, n_particles, 3)
+    traj : mdtraj.Trajectory, array_like or openmm.unit.Quantity
+        Shape (n_frames, n_particles, 3), or one configuration (n_particles, 3)
+        (one frame); bare numbers are nm.
     indices : sequence of int, optional
         Default: all beads.
-    masses : array_like, shape (len(indices),), optional
-        Default: equal masses (the beads of the paper are identical).
+    masses : array_like or openmm.unit.Quantity, shape (len(indices),), optional
+        Default: equal masses (the beads of the paper are identical).  Only
+        their ratios matter; bare numbers are dalton.
 
     Returns
     -------
     ndarray, shape (n_frames, 3)
-        In nm.
+        In nm (one row for one configuration).
+
+    This is the package's only centre of mass (``builders.center_of_mass`` is
+    this function).
     """
     x = positions_array(traj)
     idx = _indices(indices, x.shape[1])
     sel = x[:, idx]
     if masses is None:
         return sel.mean(axis=1)
+    if u.is_quantity(masses):
+        masses = masses.value_in_unit(u.dalton)
     m = np.asarray(masses, dtype=float).reshape(idx.size)
     return np.einsum("i,fik->fk", m, sel) / m.sum()
 

@@ -14,7 +14,7 @@
     ``pair-rsd``, ``pair-rsq``, ``tilted-wall-rsd``, ``tilted-wall-rsq``,
     ``chain32``) into ``DIR/NAME/``: one CSV per table, PNG figures and
     ``summary.json``; prints the tables next to the paper's values
-    (:mod:`openmm_hshake.reproduce`).  ``--quick`` runs the short version of
+    (:mod:`openmm_hshake.studies.paper`).  ``--quick`` runs the short version of
     the same claims; the exit status is 1 if a check fails.
 ``openmm-hshake scenes``
     List the scenes.
@@ -35,10 +35,10 @@ import openmm
 import openmm.app as app
 import openmm.unit as u
 
-from . import accuracy, analysis, dynamics, hshake, scenes
-from .integrator import HSHAKEIntegrator
-from .aggregation import AggregationReporter
-from .reporters import HSHAKEReporter
+from . import analysis, dynamics
+from .constraints import solvers as hshake
+from .openmm import AggregationReporter, HSHAKEIntegrator, HSHAKEReporter
+from .studies import accuracy, scenes
 
 __all__ = ["main"]
 
@@ -286,7 +286,8 @@ def error_vs_time(args):
 
 
 def reproduce(args):
-    from . import reproduce as rep
+    from .studies import paper as rep
+    from .studies.paper.common import _json_value
 
     out = Path(args.output) / args.name
     say = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
@@ -296,7 +297,7 @@ def reproduce(args):
         summary = {"name": result.name, "quick": result.quick, "passed": result.passed,
                    "wall_time_s": result.wall_time_s, "summary": result.summary,
                    "checks": result.checks, "files": sorted(str(p) for p in out.iterdir())}
-        print(json.dumps(rep._json_value(summary), indent=1))
+        print(json.dumps(_json_value(summary), indent=1))
     else:
         print(result.format())
         print(f"files in {out}/")
@@ -304,7 +305,7 @@ def reproduce(args):
 
 
 def check(args):
-    from .mobility import RPY, RPYWall
+    from .hydro import RPY, RPYWall
     from .platforms import available_platforms, platform_load_failures
 
     rng = np.random.default_rng(0)
@@ -324,7 +325,7 @@ def check(args):
 
 
 def run_sweep(args):
-    from .sweep import parse_grid, sweep
+    from .studies.sweep import parse_grid, sweep
 
     grid = parse_grid(args.param)
     result = sweep(args.scene, grid, steps=args.steps, scheduler=args.scheduler,
@@ -412,7 +413,7 @@ def main(argv=None):
     p.add_argument("--output", default="out", help="output folder")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
     p.set_defaults(func=run_sweep)
-    from .reproduce import REPRODUCTIONS
+    from .studies.paper import REPRODUCTIONS
 
     p = sub.add_parser("reproduce", help="regenerate a result of the paper (tables, figures)")
     p.add_argument("name", choices=list(REPRODUCTIONS),

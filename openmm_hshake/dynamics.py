@@ -9,7 +9,8 @@ dr/dt = μ(r)·F(r) (Kutteh 2004, Eq. 3 with T = 0).  A step is
    ``"direct_correction"``) each stage's velocity is the direct method's
    projected velocity U = (I − μG(GᵀμG)⁻¹Gᵀ)μF (Sec. II), with μ and G at
    that stage's positions;
-2. the correction of Eq. (12), with μ and ∇σ at t0 (:func:`hshake.solve`).
+2. the correction of Eq. (12), with μ and ∇σ at t0
+   (:func:`openmm_hshake.constraints.solvers.solve`).
 
 Warnings
 --------
@@ -26,14 +27,118 @@ import time
 
 import numpy as np
 
-from . import hshake, units
+import dataclasses
+
+from . import units
+from .constraints import solvers
 from .errors import (ConstraintGeometryError, ConvergenceError, NonFiniteForceError,
                      WallPenetrationError)
 from .results import StepReport
 
-__all__ = ["SCHEMES", "step", "predict", "advance", "KernelCounter"]
+__all__ = ["Scheme", "SCHEME_REGISTRY", "SCHEMES", "register_scheme", "get_scheme",
+           "scheme_by_code", "step", "predict", "advance", "KernelCounter"]
 
-SCHEMES = ("euler", "rk4", "rk4_projected")
+
+@dataclasses.dataclass(frozen=True)
+class Scheme:
+    """An explicit Runge–Kutta predictor, registered with a stable serialisation code.
+
+    Attributes
+    ----------
+    name : str
+        The ``scheme=`` value.
+    code : int
+        Stable serialisation code (XML, checkpoints, States): never reused.
+    stages : tuple of tuple of float
+        Stage i > 0 is evaluated at x0 + Σ_j (a_ij δt) k_j with
+        ``stages[i] = (a_i0, a_i1, …)``; ``stages[0]`` is ``()`` (k_1 at x0).
+    weights : tuple of float
+        b_i, the final x0 + (δt / ``denominator``) Σ_i b_i k_i.
+    denominator : float
+    projected : bool
+        Every stage's velocity is projected on the constraint tangent space
+        (the direct method's U, Sec. II), with μ and ∇σ at that stage.
+    label : str
+        The method's name in messages ("RK4 stage 2").
+    order : int
+        Formal order of the unconstrained predictor (the step's order after
+        the t0 correction is measured in ``docs/accuracy.md``).
+    summary : str
+    """
+
+    name: str
+    code: int
+    stages: tuple
+    weights: tuple
+    denominator: float = 1.0
+    projected: bool = False
+    label: str = "Euler"
+    order: int = 1
+    summary: str = ""
+
+
+_RK4 = dict(stages=((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), weights=(1.0, 2.0, 2.0, 1.0),
+            denominator=6.0, label="RK4", order=4)
+
+#: name -> Scheme, in code order.
+SCHEME_REGISTRY = {}
+#: The registered names in code order.
+SCHEMES = ()
+
+
+def register_scheme(scheme):
+    """Add a :class:`Scheme`; its name and code must both be new.  Returns it."""
+    global SCHEMES
+    if scheme.name in SCHEME_REGISTRY:
+        raise ValueError(f"a scheme named {scheme.name!r} is registered already")
+    taken = {s.code: s.name for s in SCHEME_REGISTRY.values()}
+    if scheme.code in taken:
+        raise ValueError(f"scheme code {scheme.code} belongs to {taken[scheme.code]!r}: "
+                         "serialisation codes are never reused")
+    if len(scheme.stages) != len(scheme.weights) or scheme.stages[:1] != ((),) or any(
+            len(a) != i for i, a in enumerate(scheme.stages)):
+        raise ValueError(f"scheme {scheme.name!r}: stages must be (), (a10,), (a20, a21), … "
+                         "with one weight per stage")
+    SCHEME_REGISTRY[scheme.name] = scheme
+    ordered = sorted(SCHEME_REGISTRY.values(), key=lambda s: s.code)
+    SCHEME_REGISTRY.clear()
+    SCHEME_REGISTRY.update((s.name, s) for s in ordered)
+    SCHEMES = tuple(SCHEME_REGISTRY)
+    return scheme
+
+
+def unregister_scheme(name):
+    """Remove a scheme (for tests that register their own)."""
+    global SCHEMES
+    del SCHEME_REGISTRY[name]
+    SCHEMES = tuple(SCHEME_REGISTRY)
+
+
+def get_scheme(scheme):
+    """The :class:`Scheme` named ``scheme`` (or ``scheme`` itself if it is one)."""
+    if isinstance(scheme, Scheme):
+        return scheme
+    try:
+        return SCHEME_REGISTRY[scheme]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown scheme {scheme!r}; choose one of {SCHEMES}") from None
+
+
+def scheme_by_code(code):
+    """The :class:`Scheme` with serialisation code ``code``."""
+    for scheme in SCHEME_REGISTRY.values():
+        if scheme.code == int(code):
+            return scheme
+    raise ValueError(f"no scheme has code {code!r}")
+
+
+# The codes of release 0.1.0; never renumber.
+register_scheme(Scheme("euler", 0, stages=((),), weights=(1.0,),
+                       summary="explicit Euler (Eq. 9)"))
+register_scheme(Scheme("rk4", 1, **_RK4, summary="classic RK4 (Eqs. 10–11), then the t0 "
+                                                  "correction: first order overall"))
+register_scheme(Scheme("rk4_projected", 2, **_RK4, projected=True,
+                       summary="RK4 with every stage projected: fourth order"))
 
 
 class KernelCounter:
@@ -70,29 +175,25 @@ def _check_forces(forces, where):
     return forces
 
 
+def _wall_heights(x, mobility):
+    return x[:, 2] - mobility.wall_z.value_in_unit(units.LENGTH)
+
+
 def _below_wall(x, mobility):
     """Indices of the beads the mobility cannot take: centres below its wall plane, or,
     for a lubricated wall, surfaces touching it (none without a wall)."""
     if not getattr(mobility, "has_wall", False):
         return np.zeros(0, dtype=np.int64)
-    return mobility.beads_off_limits(x[:, 2] - mobility.wall_z.value_in_unit(units.LENGTH))
+    return mobility.beads_off_limits(_wall_heights(x, mobility))
 
 
 def _check_wall(x, mobility):
     """Raise WallPenetrationError if the step put a bead where the mobility cannot go."""
     idx = _below_wall(x, mobility)
     if idx.size:
-        z = x[idx, 2] - mobility.wall_z.value_in_unit(units.LENGTH)
-        k = int(idx[np.argmin(z)])
-        more = f" (and {idx.size - 1} more beads)" if idx.size > 1 else ""
-        contact = mobility.wall_contact_height
-        where = ("below the wall" if contact is None else
-                 f"into contact with the wall (centre {float(np.min(z)):.6g} nm above it, "
-                 f"radius {contact:.6g} nm)")
-        raise WallPenetrationError(
-            f"the step would put bead {k} {where}{more}; reduce the time step, enable step "
-            "halving or add a repulsive wall force (Scene.add_wall_repulsion)",
-            idx, float(np.min(z)))
+        shifted = x.copy()
+        shifted[:, 2] = _wall_heights(x, mobility)
+        raise mobility.wall_error(shifted, idx, step=True)
 
 
 def predict(x0, force_fn, mobility, dt, scheme="euler", constraints=None, projected=False,
@@ -130,23 +231,25 @@ def predict(x0, force_fn, mobility, dt, scheme="euler", constraints=None, projec
         counts["forces"] += 1
         f = _check_forces(f, where)
         if projected:
-            u, p = hshake.projected_velocities(x, f, constraints, mobility)
+            u, p = solvers.projected_velocities(x, f, constraints, mobility)
         else:
             u, p = mobility.apply(x, f), 1
         counts["products"] += p
         return u
 
-    k1 = velocity(x0, forces0)
-    if scheme == "euler":
-        x_pred = x0 + dt * k1  # Eq. (9)
-    elif scheme in ("rk4", "rk4_projected"):
-        # Eqs. (10)-(11): classic Runge–Kutta, μ and F re-evaluated at each stage
-        k2 = velocity(x0 + 0.5 * dt * k1, where="RK4 stage 2")
-        k3 = velocity(x0 + 0.5 * dt * k2, where="RK4 stage 3")
-        k4 = velocity(x0 + dt * k3, where="RK4 stage 4")
-        x_pred = x0 + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    else:
-        raise ValueError(f"unknown scheme {scheme!r}; choose one of {SCHEMES}")
+    spec = get_scheme(scheme)
+    ks = [velocity(x0, forces0)]
+    for i, a in enumerate(spec.stages[1:], start=2):
+        # Eqs. (10)-(11) for RK4: μ and F re-evaluated at each stage
+        x_stage = x0
+        for a_ij, k in zip(a, ks):
+            if a_ij:
+                x_stage = x_stage + (a_ij * dt) * k
+        ks.append(velocity(x_stage, where=f"{spec.label} stage {i}"))
+    total = spec.weights[0] * ks[0] if spec.weights[0] != 1.0 else ks[0]
+    for b, k in zip(spec.weights[1:], ks[1:]):
+        total = total + (b * k if b != 1.0 else k)
+    x_pred = x0 + (dt / spec.denominator) * total  # Eq. (9) for Euler
     return x_pred, counts["forces"], counts["products"]
 
 
@@ -165,9 +268,9 @@ def step(x0, force_fn, mobility, constraints, dt, scheme="euler", solver="hshake
     dt : float
     scheme : {"euler", "rk4", "rk4_projected"}
     solver : str
-        One of :data:`openmm_hshake.hshake.SOLVERS`.
+        One of :data:`openmm_hshake.constraints.solvers.SOLVERS`.
     tolerance, max_iterations, platform
-        Passed to :func:`openmm_hshake.hshake.solve`.
+        Passed to :func:`openmm_hshake.constraints.solvers.solve`.
     forces0 : (n, 3) ndarray, optional
         Forces at x0 if already computed.
 
@@ -180,7 +283,7 @@ def step(x0, force_fn, mobility, constraints, dt, scheme="euler", solver="hshake
     Raises
     ------
     ConvergenceError, ConstraintGeometryError
-        From the constraint solve (:func:`openmm_hshake.hshake.solve`).
+        From the constraint solve (:func:`openmm_hshake.constraints.solvers.solve`).
     NonFiniteForceError
         If a force is NaN or infinite.
     WallPenetrationError
@@ -191,16 +294,17 @@ def step(x0, force_fn, mobility, constraints, dt, scheme="euler", solver="hshake
     start = time.perf_counter()
     x0 = np.asarray(x0, dtype=np.float64)
     counter = KernelCounter(mobility)
-    projected = (scheme == "rk4_projected" or solver in ("direct", "direct_correction")) \
+    spec = solvers.get_solver(solver)
+    projected = (get_scheme(scheme).projected or spec.projected_predictor) \
         and len(constraints) > 0
     x_pred, n_forces, n_products = predict(x0, force_fn, counter, dt, scheme,
                                            constraints, projected, forces0)
-    x, result = hshake.solve(x_pred, x0, constraints, counter, dt, solver=solver,
+    x, result = solvers.solve(x_pred, x0, constraints, counter, dt, solver=solver,
                              tolerance=tolerance, max_iterations=max_iterations,
                              platform=platform)
     _check_wall(x, mobility)
     calls = dict(counter.calls)
-    calls["stage_one_sweep"] = result.nit if solver in ("hshake", "shake_star") else 0
+    calls["stage_one_sweep"] = result.nit if spec.uses_stage_one else 0
     report = StepReport(scheme=scheme, solve=result, n_force_evaluations=n_forces,
                         n_mobility_products=n_products + result.n_mobility_products,
                         wall_time=time.perf_counter() - start, kernel_calls=calls)

@@ -7,22 +7,45 @@ exists (``success``, ``status``, ``message``, ``nit``), with
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-__all__ = ["ConstraintSolveResult", "StepReport", "RunningStatistics"]
+__all__ = ["SolveStatus", "ConstraintSolveResult", "StepReport", "RunningStatistics"]
+
+
+class SolveStatus(enum.IntEnum):
+    """Outcome of a constraint solve; compares equal to the integers of release 0.1.0.
+
+    The values never change meaning (they are part of the public results).
+    """
+
+    CONVERGED = 0
+    NOT_CONVERGED = 1  # the iteration limit was reached
+    SINGULAR = 2
+    NON_FINITE = 3
+    NOTHING_TO_SOLVE = 4
+    DIVERGED = 5
+    DRIFTED = 6  # the uncorrected "direct" method, beyond tolerance
+
+    @property
+    def success(self):
+        """Whether every constraint ends within tolerance."""
+        return self in (SolveStatus.CONVERGED, SolveStatus.NOTHING_TO_SOLVE)
+
 
 # status -> message, as scipy's solvers keep them
 _STATUS_MESSAGES = {
-    0: "converged: every constraint is within tolerance",
-    1: "maximum number of iterations reached",
-    2: "singular constraint geometry",
-    3: "non-finite positions during the solve",
-    4: "no constraints: nothing to solve",
-    5: "diverged: the residual ran away (the time step is too long for the correction)",
-    6: "not corrected: the direct method applies no correction, and the constraints "
-       "have drifted beyond tolerance",
+    SolveStatus.CONVERGED: "converged: every constraint is within tolerance",
+    SolveStatus.NOT_CONVERGED: "maximum number of iterations reached",
+    SolveStatus.SINGULAR: "singular constraint geometry",
+    SolveStatus.NON_FINITE: "non-finite positions during the solve",
+    SolveStatus.NOTHING_TO_SOLVE: "no constraints: nothing to solve",
+    SolveStatus.DIVERGED: "diverged: the residual ran away (the time step is too long for "
+                          "the correction)",
+    SolveStatus.DRIFTED: "not corrected: the direct method applies no correction, and the "
+                         "constraints have drifted beyond tolerance",
 }
 
 
@@ -45,13 +68,14 @@ class ConstraintSolveResult(_Printable):
     ----------
     success : bool
         Whether every constraint ended within tolerance.
-    status : int
+    status : SolveStatus
+        An :class:`enum.IntEnum`, equal to the integers of 0.1.0:
         0 converged, 1 iteration limit, 2 singular geometry, 3 non-finite,
         4 nothing to solve, 5 diverged, 6 drifted beyond tolerance under the
         uncorrected ``"direct"`` method (which does not raise).
     message : str
     solver : str
-        One of :data:`openmm_hshake.hshake.SOLVERS`.
+        One of :data:`openmm_hshake.constraints.solvers.SOLVERS`.
     nit : int
         Iterations (for HSHAKE: stage I + stage II cycles).
     residual : float
@@ -63,13 +87,14 @@ class ConstraintSolveResult(_Printable):
     n_mobility_products : int
         Matrix-free mobility products used: one for the second part (when
         there are unconstrained particles), one per stage II when more than
-        :data:`~openmm_hshake.hshake.DENSE_LIMIT` particles are constrained
+        :data:`~openmm_hshake.constraints.solvers.base.STAGE_TWO_DENSE_LIMIT`
+        particles are constrained
         (below it stage II uses the dense μ on P_c), one per Krylov
         iteration of the matrix-free Newton solver.
     n_block_evaluations : int
         Evaluations of mobility blocks: one, either the local 3×3 blocks of
         stage I or the dense μ on the constrained particles P_c (up to
-        ``DENSE_LIMIT`` of them), which serves stage I, stage II and the
+        that limit of them), which serves stage I, stage II and the
         coupled and Newton solvers alike.
     krylov_iterations : int
         Krylov (GMRES) iterations of the matrix-free Newton solver; each is
@@ -93,8 +118,9 @@ class ConstraintSolveResult(_Printable):
 
     @classmethod
     def make(cls, status, **kw):
-        return cls(success=(status in (0, 4)), status=status,
-                   message=_STATUS_MESSAGES[status], **kw)
+        status = SolveStatus(status)
+        return cls(success=status.success, status=status, message=_STATUS_MESSAGES[status],
+                   **kw)
 
 
 @dataclass(frozen=True, repr=False)

@@ -1,7 +1,8 @@
-"""Per-hardware kernels behind openmm-hshake's public API.
+"""Per-hardware kernels behind openmm-hshake's public API, and their registry.
 
-Installed as ``openmm_hshake.platforms``.  Each platform is a module that
-implements the array kernels listed in :mod:`openmm_hshake.platforms._kernel`:
+Installed as ``openmm_hshake.platforms``.  Each platform is a package that
+implements the array kernels of :mod:`openmm_hshake.platforms.protocol`
+(which also holds the codes every platform shares):
 
 ``reference``
     Plain numpy, written for readability; the ground truth every other
@@ -9,29 +10,75 @@ implements the array kernels listed in :mod:`openmm_hshake.platforms._kernel`:
 ``cpu``
     Compiled with numba, parallel over cores, matrix-free mobility products.
 
-A CUDA platform is not provided yet.  Platforms are imported lazily, so a
-missing optional dependency (numba) only disables its platform; the reason is
-kept in :func:`platform_load_failures`.
+A CUDA platform is not provided yet; ``docs/extending.md`` says how one is
+added (a package here and one :func:`register_platform` entry).  Platforms
+are imported lazily, so a missing optional dependency (numba) only disables
+its platform; the reason is kept in :func:`platform_load_failures`.  Nothing
+outside ``platforms/`` imports a platform's modules: the library asks
+:func:`get_platform`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 
 from ..errors import PlatformNotAvailableError
-from ._kernel import check_platform
+from .protocol import check_platform
 
-__all__ = ["get_platform", "available_platforms", "platform_load_failures", "PLATFORM_ORDER"]
+__all__ = ["PlatformEntry", "PLATFORMS", "register_platform", "get_platform",
+           "available_platforms", "platform_load_failures", "platform_code",
+           "platform_from_code", "PLATFORM_ORDER"]
 
-# Fastest first.
-_PLATFORMS = {
-    "cpu": "openmm_hshake.platforms.cpu",
-    "reference": "openmm_hshake.platforms.reference",
-}
-PLATFORM_ORDER = tuple(_PLATFORMS)
+
+@dataclasses.dataclass(frozen=True)
+class PlatformEntry:
+    """A registered kernel platform.
+
+    Attributes
+    ----------
+    name : str
+    code : int
+        Stable serialisation code (the integrator's ``hshake_platform``; 0 is
+        reserved for "none chosen": the fastest that loads).
+    module : str
+        The module that implements the protocol, imported on first use.
+    speed_rank : int
+        Lower is tried first when no platform is named.
+    """
+
+    name: str
+    code: int
+    module: str
+    speed_rank: int
+
+
+#: name -> PlatformEntry.
+PLATFORMS = {}
+#: The names, fastest first.
+PLATFORM_ORDER = ()
 
 _loaded = {}
 _failures = {}
+
+
+def register_platform(name, code, module, speed_rank):
+    """Register a platform package; its name and code must both be new."""
+    global PLATFORM_ORDER
+    if name in PLATFORMS:
+        raise ValueError(f"a platform named {name!r} is registered already")
+    taken = {e.code: e.name for e in PLATFORMS.values()}
+    if code == 0 or code in taken:
+        raise ValueError(f"platform code {code} is {'reserved' if code == 0 else taken[code]!r}"
+                         ": serialisation codes are never reused")
+    PLATFORMS[name] = PlatformEntry(name, int(code), module, int(speed_rank))
+    PLATFORM_ORDER = tuple(sorted(PLATFORMS, key=lambda k: PLATFORMS[k].speed_rank))
+    return PLATFORMS[name]
+
+
+# The codes of release 0.1.0; never renumber.
+register_platform("cpu", 2, "openmm_hshake.platforms.cpu", speed_rank=10)
+register_platform("reference", 1, "openmm_hshake.platforms.reference", speed_rank=100)
 
 
 def _load(name):
@@ -40,7 +87,7 @@ def _load(name):
     if name in _failures:
         return None
     try:
-        module = check_platform(importlib.import_module(_PLATFORMS[name]))
+        module = check_platform(importlib.import_module(PLATFORMS[name].module))
     except Exception as exc:  # an optional dependency may be missing or broken
         _failures[name] = f"{type(exc).__name__}: {exc}"
         return None
@@ -53,7 +100,7 @@ def get_platform(name=None):
 
     Parameters
     ----------
-    name : {"reference", "cpu"} or None
+    name : {"reference", "cpu"}, a platform module, or None
 
     Raises
     ------
@@ -69,14 +116,36 @@ def get_platform(name=None):
     if hasattr(name, "PLATFORM_NAME"):
         return name
     key = str(name).lower()
-    if key not in _PLATFORMS:
+    if key not in PLATFORMS:
         raise PlatformNotAvailableError(
-            f"unknown platform {name!r}; known platforms are {sorted(_PLATFORMS)}"
+            f"unknown platform {name!r}; known platforms are {sorted(PLATFORMS)}"
         )
     module = _load(key)
     if module is None:
         raise PlatformNotAvailableError(f"platform {key!r} failed to load: {_failures[key]}")
     return module
+
+
+def platform_code(name):
+    """The serialisation code of platform ``name``; 0 for ``None`` (fastest that loads)."""
+    if name is None:
+        return 0
+    try:
+        return PLATFORMS[name].code
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown platform {name!r}; choose one of {sorted(PLATFORMS)} "
+                         "or None") from None
+
+
+def platform_from_code(code):
+    """The platform name stored as ``code`` (``None`` for 0)."""
+    code = int(code)
+    if code == 0:
+        return None
+    for entry in PLATFORMS.values():
+        if entry.code == code:
+            return entry.name
+    raise ValueError(f"no platform has code {code}")
 
 
 def available_platforms():

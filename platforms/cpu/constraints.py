@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..reference.constraints import (
+from ..protocol import (
     ANGLE,
     COINCIDENT,
     COLLINEAR_ANGLE,

@@ -43,7 +43,7 @@ from numba import njit, prange
 
 __all__ = ["MODEL_CODES", "prepare", "apply_pairs", "matrix", "pair_blocks"]
 
-MODEL_CODES = {"free_draining": 0, "rpy": 1, "rpy_wall": 2}
+from ..protocol import KERNEL_MODELS as MODEL_CODES
 _FREE_DRAINING, _WALL = 0, 2
 
 # fastmath without nnan/ninf/afn: reassociation lets the j-reductions

@@ -49,43 +49,15 @@ import math
 
 import numpy as np
 
-__all__ = [
-    "constraint_values",
-    "constraint_gradients",
-    "constraint_singularities",
-    "stage_one_sweep",
-    "DISTANCE",
-    "ANGLE",
-    "TORSION",
-    "REGULAR",
-    "COINCIDENT",
-    "COLLINEAR_ANGLE",
-    "COLLINEAR_TORSION_B",
-    "COLLINEAR_TORSION_C",
-    "NONFINITE",
-    "SINGULAR_SIN",
-    "SINGULAR_LENGTH",
-]
+from ..protocol import (ANGLE, COINCIDENT, COLLINEAR_ANGLE, COLLINEAR_TORSION_B,
+                        COLLINEAR_TORSION_C, DISTANCE, NONFINITE, REGULAR, SINGULAR_LENGTH,
+                        SINGULAR_SIN, TORSION)
 
-DISTANCE, ANGLE, TORSION = 0, 1, 2
+from openmm_hshake.constraints.geometry import wrap_angle
 
-# singularity codes
-REGULAR = 0
-COINCIDENT = 1  # coincident beads / zero-length bond
-COLLINEAR_ANGLE = 2  # angle at (near) 0 or pi
-COLLINEAR_TORSION_B = 3  # torsion's bond angle a-b-c at (near) 0 or pi
-COLLINEAR_TORSION_C = 4  # torsion's bond angle b-c-d at (near) 0 or pi
-NONFINITE = 5  # a coordinate of the constraint's beads is NaN or inf
+__all__ = ["constraint_values", "constraint_gradients", "constraint_singularities",
+           "stage_one_sweep"]
 
-SINGULAR_SIN = 1e-6  # sin of an angle below this is "collinear"
-SINGULAR_LENGTH = 1e-6  # relative bond length below this is "coincident"
-
-_TWO_PI = 2.0 * math.pi
-
-
-def wrap_angle(x):
-    """Map angles into (-π, π]."""
-    return math.pi - np.mod(math.pi - x, _TWO_PI)
 
 
 def _norm(v):

@@ -8,7 +8,7 @@ import pytest
 
 from helpers import random_rotation
 from openmm_hshake import builders
-from openmm_hshake.aggregation import AggregationReporter, Clusters, joint_constraints
+from openmm_hshake.openmm.aggregation import AggregationReporter, Clusters, joint_constraints
 from openmm_hshake.constraints import ConstraintSet
 from openmm_hshake.errors import ConstraintGeometryError
 from openmm_hshake.integrator import HSHAKEIntegrator

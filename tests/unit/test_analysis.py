@@ -55,6 +55,17 @@ def test_center_of_mass_and_end_to_end():
     assert analysis.center_of_mass(x, [1]).shape == (2, 3)
 
 
+def test_center_of_mass_is_one_function():
+    """builders.center_of_mass is analysis's: one frame, Quantity positions and masses."""
+    from openmm_hshake import builders
+
+    assert builders.center_of_mass is analysis.center_of_mass
+    x = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [2.0, 4.0, 0.0]])
+    np.testing.assert_allclose(analysis.center_of_mass(x * u.angstrom), [[0.4 / 3, 0.4 / 3, 0.0]])
+    np.testing.assert_allclose(analysis.center_of_mass(x, masses=[2, 1, 1] * u.amu),
+                               [[1.0, 1.0, 0.0]])
+
+
 def test_orientation_angle_of_rotated_dimer():
     qs = np.array([0.0, 0.3, 1.2, math.pi / 2, 2.0, 3.0, -0.5, -2.9, math.pi])
     x = dimer_frames(qs)

@@ -17,10 +17,10 @@ from openmm_hshake.builders import (
     Scene,
     chain,
     orientation_from_axis_angle,
+    pair_placements,
     rigid_cluster,
     rigid_dimer,
     rigid_quadrimer,
-    sedimenting_pair,
     tilted_gravity_direction,
 )
 from openmm_hshake.constraints import (
@@ -192,11 +192,11 @@ def test_reflection_is_rejected():
         Scene(500.0).add(rigid_quadrimer(D), orientation=np.diag([1.0, 1.0, -1.0]))
 
 
-def test_sedimenting_pair():
+def test_pair_placements():
     p = rigid_quadrimer(D_UM)
     a = p.analytical_properties["major_semi_axis"]
     scene = Scene(p.bead_radius)
-    ids = [scene.add(p, **pl) for pl in sedimenting_pair(p, 3 * a, height=2000 * a)]
+    ids = [scene.add(p, **pl) for pl in pair_placements(p, 3 * a, height=2000 * a)]
     x = scene.positions.value_in_unit(u.nanometer)
     a_nm = a.value_in_unit(u.nanometer)
     com = [x[i].mean(axis=0) for i in ids]

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from openmm_hshake import dynamics, hshake
+from openmm_hshake.constraints.solvers import base as solver_base
 from openmm_hshake.constraints import (AngleConstraint, ConstraintSet, DistanceConstraint,
                                        TorsionConstraint)
 from openmm_hshake.errors import ConstraintGeometryError, ConvergenceError, NonFiniteForceError
@@ -166,7 +167,7 @@ def test_result_fields(rng):
 def test_newton_matches_tight_solution(matrix_free, rng, monkeypatch):
     """Newton converges in a few iterations to the solution of Eq. 12."""
     if matrix_free:
-        monkeypatch.setattr(hshake, "DENSE_LIMIT", 0)
+        monkeypatch.setattr(solver_base, "GLOBAL_DENSE_LIMIT", 0)
     n = 40
     x0 = random_chain(rng, n, height=A + 0.3 * D)
     cs = ConstraintSet([DistanceConstraint(i, i + 1, 1.2 * D) for i in range(n - 1)])
@@ -220,8 +221,8 @@ def test_dense_and_matrix_free_plans_agree(rng, solver, monkeypatch):
     dt = 0.3 / mobility.stokes_mobility
     x_pred = x0 + dt * mobility.apply(x0, f)
     dense_x, dense = hshake.solve(x_pred, x0, cs, mobility, dt, solver=solver, tolerance=1e-12)
-    monkeypatch.setattr(hshake, "DENSE_LIMIT", 0)
-    monkeypatch.setattr(hshake, "STAGE_TWO_DENSE_LIMIT", 0)
+    monkeypatch.setattr(solver_base, "GLOBAL_DENSE_LIMIT", 0)
+    monkeypatch.setattr(solver_base, "STAGE_TWO_DENSE_LIMIT", 0)
     free_x, free = hshake.solve(x_pred, x0, cs, mobility, dt, solver=solver, tolerance=1e-12)
     np.testing.assert_allclose(dense_x, free_x, rtol=0, atol=1e-11 * D)
     assert dense.nit == free.nit
@@ -288,7 +289,7 @@ def test_particles_are_the_connected_components(rng):
     graph = scipy.sparse.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(16, 16))
     _, labels = scipy.sparse.csgraph.connected_components(graph, directed=False)
     seen = []
-    for beads, cons in hshake.constrained_particle_groups(cs):
+    for beads, cons in cs.particle_groups:
         assert beads.shape[0] == cons.shape[0]
         for b, k in zip(beads, cons):
             assert len(set(labels[b])) == 1  # one component
@@ -296,7 +297,7 @@ def test_particles_are_the_connected_components(rng):
             assert set(cs.indices[k][cs.indices[k] >= 0]) <= set(b)
             seen += list(k)
     assert sorted(seen) == list(range(len(cs)))
-    shapes = {(b.shape[1], k.shape[1]) for b, k in hshake.constrained_particle_groups(cs)}
+    shapes = {(b.shape[1], k.shape[1]) for b, k in cs.particle_groups}
     assert shapes == {(3, 3), (2, 1), (5, 2)}
 
 
@@ -321,7 +322,7 @@ def test_particle_newton_solves_eq12_for_many_rigid_bodies(rng, wall, monkeypatc
     x_pred = x0 + dt * mobility.apply(x0, f)
     out = {}
     for limit in (128, 0):  # the dense plan and the matrix-free one
-        monkeypatch.setattr(hshake, "STAGE_TWO_DENSE_LIMIT", limit)
+        monkeypatch.setattr(solver_base, "STAGE_TWO_DENSE_LIMIT", limit)
         for solver in ("particle_newton", "newton", "hshake"):
             out[solver, limit] = hshake.solve(x_pred, x0, cs, mobility, dt, solver=solver,
                                               tolerance=1e-12, max_iterations=5000)

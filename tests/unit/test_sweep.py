@@ -4,7 +4,7 @@ import csv
 
 import pytest
 
-from openmm_hshake.sweep import parse_grid, run_member, sweep
+from openmm_hshake.studies.sweep import parse_grid, run_member, sweep
 
 
 def test_parse_grid():

@@ -9,7 +9,7 @@ Each check uses a reference that does not come from the oracle:
   moving with opposite velocities is a plane of zero normal velocity and
   zero shear stress);
 * the tabulated two-sphere functions X11A, X12A
-  (``tests/data/two_sphere_resistance``);
+  (``openmm_hshake/hydro/data/two_sphere_resistance``);
 * far apart: the far-field expansions x11a = 1 − 15/(4s⁴) + O(s⁻⁶),
   x12a = 3/(2s) − 1/s³ + O(s⁻⁷) of the mobility, and the Rotne–Prager
   (Oseen + Faxén) mobility of a widely spaced chain up to O(s⁻⁴);
@@ -27,8 +27,8 @@ previous level, is 10–100× pessimistic).  Against the series: agreement to
 The table agrees with the oracle (and with both series) to ≤ 3e-8 only for
 s' ≥ 2.4.  Below that the tabulated *pair difference* X11A − X12A is in
 error — 7.6e-8 at 2.2, 3e-7 at 2.1, 1.6e-6 at 2.05, 7e-6 at 2.025 — and the
-rows s' = 2.01, 2.02 are evidently not the accurate reflection values the
-table's README describes (their X11A + X12A misses Stimson–Jeffery by 7e-4
+rows s' = 2.01, 2.02 are not reflection values, as the source claims, but the
+near-field forms (the table's README says so; their X11A + X12A misses Stimson–Jeffery by 7e-4
 and 1.6e-3; X11A is off by 4.4e-5 and 1.7e-4).  The tests below pin those
 differences.
 
@@ -39,6 +39,7 @@ contact).
 
 import math
 from functools import lru_cache
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -47,8 +48,8 @@ import pytest
 from axisymmetric_oracle import (_solve_global, axial_chain_friction, axial_forces,
                                  axial_resistance)
 
-TABLE = Path(__file__).resolve().parents[1] / "data" / "two_sphere_resistance" / \
-    "equal_spheres.txt"
+TABLE = Path(str(resources.files("openmm_hshake.hydro") / "data" / "two_sphere_resistance"
+                 / "equal_spheres.txt"))
 SEPARATIONS = [2.002, 2.02, 2.2, 2.4, 3.0, 4.0, 6.0]
 SIX_PI = 6.0 * math.pi
 

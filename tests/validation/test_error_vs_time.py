@@ -13,7 +13,8 @@ import numpy as np
 import openmm.unit as u
 import pytest
 
-from openmm_hshake import accuracy, cli, scenes
+from openmm_hshake import cli, scenes
+from openmm_hshake.studies import accuracy
 
 T_END = 4.0
 TIMESTEPS = [0.8, 0.4, 0.2, 0.05]

@@ -14,11 +14,13 @@ Pins the cheap claims of ``docs/validation.md`` (numbers printed by
 The inversion here uses the reduced axial (2×2) and transverse (4×4)
 systems, independently of the script's full 12×12 inversion.
 
-The table (Pecnut/stokesian-dynamics, MIT) ships in
-``tests/data/two_sphere_resistance/`` (provenance: ``tests/data/README.md``).
+The table (Pecnut/stokesian-dynamics, MIT) ships with the package in
+``openmm_hshake/hydro/data/two_sphere_resistance/`` (provenance: the README
+there).
 """
 
 import math
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -27,8 +29,8 @@ import pytest
 from openmm_hshake import RPY
 from openmm_hshake.analysis import friction_eq62
 
-TABLE = Path(__file__).resolve().parents[1] / "data" / "two_sphere_resistance" / \
-    "equal_spheres.txt"
+TABLE = Path(str(resources.files("openmm_hshake.hydro") / "data" / "two_sphere_resistance"
+                 / "equal_spheres.txt"))
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,9 @@ import openmm
 import openmm.unit as u
 import pytest
 
-from openmm_hshake import HSHAKEIntegrator, builders, lubrication, sphere_wall
+from openmm_hshake import HSHAKEIntegrator, builders
+from openmm_hshake.hydro import lubricated as lubrication
+from openmm_hshake.hydro import sphere_wall
 from openmm_hshake.errors import NonFinitePositionError, OverlapError, WallPenetrationError
 from openmm_hshake.integrator import restore_integrator
 from openmm_hshake.mobility import RPY, LubricatedRPY, LubricatedRPYWall, RPYWall
@@ -142,7 +144,7 @@ def test_matrix_free_apply_matches_the_dense_inverse(rng, monkeypatch):
     np.testing.assert_allclose(mob.matrix(x, rotation=True) @ np.concatenate(
         [f.ravel(), t.ravel()]), np.concatenate([u_dense.ravel(), w_dense.ravel()]),
         rtol=1e-9, atol=1e-12 * np.abs(u_dense).max())
-    monkeypatch.setattr(lubrication, "DENSE_LIMIT", 4)
+    monkeypatch.setattr(lubrication, "DENSE_BEAD_LIMIT", 4)
     u_it, w_it = LubricatedRPYWall(A, ETA, stresslets=False).apply(x, f, t)
     np.testing.assert_allclose(u_it, u_dense, rtol=1e-7, atol=1e-9 * np.abs(u_dense).max())
     np.testing.assert_allclose(w_it, w_dense, rtol=1e-7, atol=1e-9 * np.abs(w_dense).max())
@@ -170,7 +172,7 @@ def test_integrator_with_lubrication_survives_serialization():
 
 
 def test_stresslets_need_the_dense_path(monkeypatch):
-    monkeypatch.setattr(lubrication, "DENSE_LIMIT", 2)
+    monkeypatch.setattr(lubrication, "DENSE_BEAD_LIMIT", 2)
     x = np.array([[0.0, 0, 3], [5, 0, 3], [10, 0, 3]])
     with pytest.raises(NotImplementedError, match="stresslets=False"):
         LubricatedRPYWall(A, ETA).apply(x, np.ones((3, 3)))
@@ -205,7 +207,7 @@ def test_paper_table_v_is_the_exact_chain_with_one_wall_reflection(n):
     U = U∞ − 3F_tot/(32πηH), i.e. C = C∞/(1 − (9/32)(D/H) C∞)."""
     from axisymmetric_oracle import axial_chain_friction
 
-    from openmm_hshake.reproduce import PAPER_TABLE_V
+    from openmm_hshake.studies.paper import PAPER_TABLE_V
 
     c_inf = n * axial_chain_friction(n, 0.1)  # spacing 1.1 D: surface gap 0.1 D
     height = 10.0 * (n + 0.1 * (n - 1))  # H/D

@@ -15,7 +15,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 from bench_order import flexible_chain, quadrimer_near_wall  # noqa: E402
 
-from openmm_hshake.accuracy import observed_orders  # noqa: E402
+from openmm_hshake.studies.accuracy import observed_orders  # noqa: E402
 
 
 @pytest.mark.parametrize("scene", [flexible_chain, quadrimer_near_wall],

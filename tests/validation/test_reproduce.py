@@ -24,7 +24,11 @@ import numpy as np
 import openmm.unit as u
 import pytest
 
-from openmm_hshake import cli, reproduce, scenes, units
+from openmm_hshake import cli, scenes, units
+from openmm_hshake.studies import paper as reproduce
+from openmm_hshake.studies.paper import data as paper_data
+from openmm_hshake.studies.paper.pairs import _pair_periods
+from openmm_hshake.studies.paper.tilted_wall import _exact_dimer_drift
 from openmm_hshake.mobility import LubricatedRPYWall, RPYWall
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -73,7 +77,7 @@ def test_table_v_with_lubrication_matches_the_paper(table_v_lubricated):
     result = table_v_lubricated
     assert result.passed, result.checks
     for r in result.data["rows"]:
-        paper = reproduce.PAPER_TABLE_V[r["N"]]
+        paper = paper_data.PAPER_TABLE_V[r["N"]]
         assert abs(r["C63"] / paper["C"] - 1.0) < 0.005  # N ≤ 10: −0.18 %, +0.22 %
         assert abs(r["dev_63_62"]) < 1e-6
 
@@ -116,7 +120,7 @@ def test_table_iv_with_lubrication_matches_the_paper(table_iv_lubricated):
     result = table_iv_lubricated
     assert result.passed, result.checks
     for r in result.data["rows"]:
-        paper = reproduce.PAPER_TABLE_IV[r["N"]]
+        paper = paper_data.PAPER_TABLE_IV[r["N"]]
         c_ref, vel = dense_projection_friction(r["N"], 0.5 + 1e-6, r["frames"][1],
                                                model=LubricatedRPYWall)
         assert abs(r["C63"] - c_ref) / c_ref <= 1e-6
@@ -129,6 +133,7 @@ def test_table_iv_with_lubrication_matches_the_paper(table_iv_lubricated):
 
 
 def test_paper_values_are_those_of_validate_mobility():
+    """The benchmark quotes the digits of studies.paper.data: one reading of the tables."""
     spec = importlib.util.spec_from_file_location(
         "validate_mobility", ROOT / "benchmarks" / "validate_mobility.py")
     if spec is None or not (ROOT / "benchmarks" / "validate_mobility.py").exists():
@@ -137,11 +142,11 @@ def test_paper_values_are_those_of_validate_mobility():
     spec.loader.exec_module(mod)
     keys = ("C", "eq62", "eq58", "C_star", "omega_y", "U_x", "iterations")
     for row in mod.PAPER_TABLE_IV:
-        mine = reproduce.PAPER_TABLE_IV[int(row[0])]
+        mine = paper_data.PAPER_TABLE_IV[int(row[0])]
         assert [mine[k] for k in keys] == [float(v) for v in row[1:]]
     keys_v = ("C", "eq62", "eq58", "C_star", "U_x", "iterations")
     for row in mod.PAPER_TABLE_V:
-        mine = reproduce.PAPER_TABLE_V[int(row[0])]
+        mine = paper_data.PAPER_TABLE_V[int(row[0])]
         assert [mine[k] for k in keys_v] == [float(v) for v in row[1:]]
         assert mine["omega_y"] is None
 
@@ -156,7 +161,7 @@ def test_rsd_pair_periodic_at_3_separates_at_8():
 def test_rsd_pair_period_closes_and_is_converged_in_dt():
     runs = {dt: reproduce.pair_trajectory("rsd", 3.0, dt, stop_q=180.0, t_end=5000.0)
             for dt in (2.0, 4.0)}
-    p = {dt: reproduce._pair_periods(tr) for dt, tr in runs.items()}
+    p = {dt: _pair_periods(tr) for dt, tr in runs.items()}
     tr = runs[2.0]
     # back at the start separation once the axes have turned by 180°
     assert abs(np.interp(p[2.0]["T_full"], tr["t"], tr["R"]) - 3.0) < 0.02
@@ -196,7 +201,7 @@ def test_tilted_wall_rsd_regimes(tilt, regime):
 
 
 def test_chain32_k_grows():
-    res = reproduce.chain32(n_steps=300, record_every=10)
+    res = reproduce.chain32_study(n_steps=300, record_every=10)
     k = res.data["K"]
     assert k[0] == 0.0
     assert np.all(np.diff(k[5:]) > 0.0)  # K(t) grows
@@ -240,5 +245,5 @@ def test_lubrication_moves_the_tilted_wall_regimes_to_the_papers():
     rsd = {m: reproduce.tilted_wall_run("rsd", 3.0, 2.0, 4000.0, mobility=m)["regime"]
            for m in ("rpy_wall", "lubricated_rpy_wall")}
     assert rsd == {"rpy_wall": "leaves", "lubricated_rpy_wall": "glides"}
-    r, theta = reproduce._exact_dimer_drift()
+    r, theta = _exact_dimer_drift()
     assert theta == pytest.approx(2.878, abs=0.005) and 2.8125 < theta < 3.0

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from openmm_hshake import RPYWall
-from openmm_hshake.sphere_wall import (DELTA_NEAR, WallResistance, near_contact_forms,
+from openmm_hshake.hydro.sphere_wall import (DELTA_NEAR, WallResistance, near_contact_forms,
                                        wall_resistance_functions, wall_resistance_matrix,
                                        wall_resistance_series)
 
@@ -276,7 +276,7 @@ def _timed(fn, arg):
 
 def test_numpy_fallback_matches_compiled(monkeypatch):
     # without numba the lookup runs in numpy; both must give the same numbers
-    import openmm_hshake.sphere_wall as sw
+    import openmm_hshake.hydro.sphere_wall as sw
     delta = np.logspace(-7, 6, 1301)   # table, near-contact and far-field ranges
     compiled = functions(delta)
     monkeypatch.setattr(sw, "_njit", None)  # _evaluate falls back to numpy

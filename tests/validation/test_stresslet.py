@@ -28,8 +28,8 @@ import numpy as np
 import pytest
 
 from openmm_hshake import RPY
-from openmm_hshake import stresslet as st
-from openmm_hshake import two_sphere as ts
+from openmm_hshake.hydro import stresslet as st
+from openmm_hshake.hydro import two_sphere as ts
 
 A, ETA = 1.3, 0.7
 NAMES = ts.SCALAR_NAMES

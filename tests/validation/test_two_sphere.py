@@ -3,7 +3,8 @@
 References used here, none of them the code under test:
 
 * the shipped table itself (Wilson's reflection code for s ≥ 2.025, the
-  near-field forms below), read here from ``tests/data``;
+  near-field forms below), read here straight from the package data
+  ``openmm_hshake/hydro/data/two_sphere_resistance/``, not through ``ts``;
 * Stimson & Jeffery's (1926) series for X11A + X12A and Jeffery's (1915)
   series for X11C − X12C (``test_exact_two_sphere``), and the same-sense
   rotation series for X11C + X12C written out below;
@@ -13,7 +14,9 @@ References used here, none of them the code under test:
   finite resistance (only relative motion at the gap is singular).
 """
 
+import hashlib
 import math
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -21,17 +24,19 @@ import pytest
 from scipy.special import zeta
 
 from openmm_hshake import RPY
-from openmm_hshake import two_sphere as ts
+from openmm_hshake.hydro import two_sphere as ts
 from test_exact_two_sphere import jeffery_normal_rotation, stimson_jeffery
 
-DATA = Path(__file__).resolve().parents[1] / "data" / "two_sphere_resistance"
+DATA = Path(str(resources.files("openmm_hshake.hydro") / "data" / "two_sphere_resistance"))
+#: SHA-256 of the shipped ``equal_spheres.txt`` (λ = 1 rows of Townsend's table, unchanged).
+TABLE_SHA256 = "0a543a1381305f4db0167527411fa93b29018787028762188c8562c624f2d80d"
 NAMES = ts.SCALAR_NAMES
 FIRST_EXACT = 2.025   # first table row from the exact solution
 
 
 @pytest.fixture(scope="module")
 def table():
-    """(s, {name: values}) read from the test copy of the table."""
+    """(s, {name: values}) read from the shipped table."""
     data = np.loadtxt(DATA / "equal_spheres.txt", skiprows=1)
     own, pair = data[data[:, 2] == 0], data[data[:, 2] == 1]
     assert np.array_equal(own[:, 0], pair[:, 0])
@@ -85,13 +90,17 @@ def unit(v):
 # ---------------------------------------------------------------------------
 # the data and the series behind the scalars
 # ---------------------------------------------------------------------------
-def test_packaged_table_is_the_test_table():
-    path = ts._table_path()
+def test_shipped_table_is_unchanged_and_licensed():
+    path = Path(str(ts._table_path()))
     assert path.is_file()
-    assert path.read_bytes() == (DATA / "equal_spheres.txt").read_bytes()
-    folder = path.parent
-    assert (folder / "LICENSE").read_bytes() == (DATA / "LICENSE").read_bytes()
-    assert "Townsend" in (folder / "README.md").read_text(encoding="utf-8")
+    assert path.resolve() == (DATA / "equal_spheres.txt").resolve()
+    assert hashlib.sha256(path.read_bytes()).hexdigest() == TABLE_SHA256
+    licence = (DATA / "LICENSE").read_text(encoding="utf-8")
+    assert "MIT License" in licence and "2019 Adam K. Townsend" in licence
+    readme = (DATA / "README.md").read_text(encoding="utf-8")
+    for needle in ("Pecnut/stokesian-dynamics", "MIT", "λ ≠ 1", "Jeffrey & Onishi",
+                   "6πηa", "Wilson"):
+        assert needle in readme, needle
 
 
 def test_series_coefficients_recomputed_and_oseen_terms():

@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import openmm.unit as u
 
-from . import builders
-from .mobility import RPY, FreeDraining, LubricatedRPY, LubricatedRPYWall, RPYWall
+from .. import builders
+from ..hydro import RPY, FreeDraining, LubricatedRPY, LubricatedRPYWall, RPYWall
 
 __all__ = ["SceneSetup", "SCENES", "make_scene", "DIAMETER", "VISCOSITY", "SEDIMENTATION_FORCE"]
 
@@ -99,7 +99,7 @@ def sedimenting_pair(mobility="rpy", platform=None, separation=3.0, particle="rs
     scene = builders.Scene(template.bead_radius)
     groups = {}
     height = 0.0 if mobility != "rpy_wall" else 2000 * a.value_in_unit(u.nanometer)
-    for placement in builders.sedimenting_pair(template, separation * a, height=height):
+    for placement in builders.pair_placements(template, separation * a, height=height):
         groups[placement["name"]] = scene.add(template, **placement)
     scene.add_gravity(SEDIMENTATION_FORCE)
     return SceneSetup("sedimenting-pair", sedimenting_pair.__doc__.strip().splitlines()[0],

@@ -7,10 +7,8 @@ constraint functions σ_k and their gradients (Wilson vectors), and checks that
 a set can be satisfied at all (:meth:`ConstraintSet.validate`).
 
 Angle and torsion constraints have no home in an :class:`openmm.System`, which
-only knows distance constraints.  :func:`add_angle_constraint` and
-:func:`add_torsion_constraint` store them in zero-energy carrier forces that
-survive :class:`openmm.XmlSerializer` round trips, and
-:func:`constraints_from_system` reads everything back.
+only knows distance constraints; :mod:`openmm_hshake.openmm.carriers` stores
+them there.  This module does not import OpenMM.
 
 Notes
 -----
@@ -26,7 +24,7 @@ Constraint functions of Kutteh (2004), Sec. III D:
   would ask for less than the rounding of the positions.
 
 The formulas of the gradients are in
-:mod:`openmm_hshake.platforms.reference.constraints`.
+the reference platform (``platforms/reference/constraints.py``).
 
 References
 ----------
@@ -36,18 +34,20 @@ particles and chains", Phys. Rev. E 69, 011406 (2004).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import operator
 from collections.abc import Sequence
 
 import numpy as np
-import openmm
 
-from . import units
-from .errors import ConstraintGeometryError, NonFinitePositionError
-from .platforms import get_platform
-from .platforms.reference import constraints as _ref
+from .. import units
+from ..errors import ConstraintGeometryError, NonFinitePositionError
+from ..platforms import get_platform
+from ..platforms import protocol as _ref
+from .geometry import wrap_angle
+from .layout import DenseLayout, particle_groups
 
 __all__ = [
     "DISTANCE",
@@ -61,13 +61,6 @@ __all__ = [
     "ConstraintSet",
     "constraint_kernels",
     "wrap_angle",
-    "add_angle_constraint",
-    "add_torsion_constraint",
-    "constraints_from_system",
-    "carrier_force_groups",
-    "CARRIER_FORCE_GROUP",
-    "ANGLE_CARRIER_NAME",
-    "TORSION_CARRIER_NAME",
 ]
 
 DISTANCE = _ref.DISTANCE
@@ -87,11 +80,6 @@ _SINGULAR_REASONS = {
     _ref.COLLINEAR_TORSION_C: "its bond angle at the third bead is at 0 or 180 degrees",
     _ref.NONFINITE: "a bead position is NaN or infinite",
 }
-
-
-def wrap_angle(angle):
-    """Map an angle (float or array, radians) into (-π, π]."""
-    return _ref.wrap_angle(angle)
 
 
 def constraint_kernels(platform=None):
@@ -482,6 +470,8 @@ class ConstraintSet(Sequence):
             arr.setflags(write=False)
         self._platform = platform
         self._kernel_module = None
+        self._free_cache = {}  # n -> unconstrained particles
+        self._layout_cache = {}  # n -> DenseLayout
 
     # ---- sequence protocol
 
@@ -532,12 +522,42 @@ class ConstraintSet(Sequence):
         ``n`` defaults to :attr:`n_particles`.
         """
         n = self.n_particles if n is None else operator.index(n)
-        cache = self.__dict__.setdefault("_free_cache", {})
-        if n not in cache:
+        if n not in self._free_cache:
             free = np.setdiff1d(np.arange(n, dtype=np.int64), self.constrained_particles)
             free.flags.writeable = False
-            cache[n] = free
-        return cache[n]
+            self._free_cache[n] = free
+        return self._free_cache[n]
+
+    def dense_layout(self, n=None):
+        """The index layout of the dense plan on P_c for ``n`` particles (cached).
+
+        Returns
+        -------
+        openmm_hshake.constraints.layout.DenseLayout
+        """
+        n = self.n_particles if n is None else operator.index(n)
+        if n not in self._layout_cache:
+            self._layout_cache[n] = DenseLayout(self, n)
+        return self._layout_cache[n]
+
+    @functools.cached_property
+    def particle_groups(self):
+        """The particles of the set: connected sets of constrained beads (cached).
+
+        See :func:`openmm_hshake.constraints.layout.particle_groups`.
+        """
+        return particle_groups(self)
+
+    @functools.cached_property
+    def distance_weights(self):
+        """1/d² for distance constraints, 0 for angles and torsions, (l,) read-only.
+
+        The weights of the solvers' divergence test (a NaN or inf value of any
+        constraint still makes the weighted maximum NaN).
+        """
+        w = np.where(self.kinds == DISTANCE, 1.0 / self.scales, 0.0)
+        w.setflags(write=False)
+        return w
 
     @staticmethod
     def _describe_item(k, c):
@@ -948,164 +968,3 @@ class ConstraintSet(Sequence):
 
 # --------------------------------------------------------------------------
 # OpenMM carriers
-
-#: Force group of the carrier forces; the integrator never evaluates it.
-CARRIER_FORCE_GROUP = 31
-ANGLE_CARRIER_NAME = "HSHAKEAngleConstraints"
-TORSION_CARRIER_NAME = "HSHAKETorsionConstraints"
-_ANGLE_MARKER = "hshake_angle_constraint_carrier"
-_TORSION_MARKER = "hshake_torsion_constraint_carrier"
-_TARGET_PARAMETER = "hshake_target"
-
-
-def _global_names(force):
-    return {force.getGlobalParameterName(i) for i in range(force.getNumGlobalParameters())}
-
-
-def _is_carrier(force, cls, name, marker):
-    return isinstance(force, cls) and (force.getName() == name or marker in _global_names(force))
-
-
-def _carriers(system, cls, name, marker):
-    return [
-        system.getForce(i)
-        for i in range(system.getNumForces())
-        if _is_carrier(system.getForce(i), cls, name, marker)
-    ]
-
-
-def _carrier(system, cls, name, marker):
-    found = _carriers(system, cls, name, marker)
-    if found:
-        return found[0]
-    force = cls("0")
-    force.setName(name)
-    force.addGlobalParameter(marker, 1.0)
-    if cls is openmm.CustomAngleForce:
-        force.addPerAngleParameter(_TARGET_PARAMETER)
-    else:
-        force.addPerTorsionParameter(_TARGET_PARAMETER)
-    force.setForceGroup(CARRIER_FORCE_GROUP)
-    system.addForce(force)
-    return force
-
-
-def _check_particles(system, particles):
-    n = system.getNumParticles()
-    for p in particles:
-        if p >= n:
-            raise ConstraintGeometryError(
-                f"particle {p} does not exist: the system has {n} particles", None, particles
-            )
-
-
-def add_angle_constraint(system, a, b, c, angle):
-    """Store an angle constraint a-b-c (angle at b) in ``system``.
-
-    The constraint lives in a zero-energy :class:`openmm.CustomAngleForce`
-    named :data:`ANGLE_CARRIER_NAME` in force group
-    :data:`CARRIER_FORCE_GROUP`, created on first use; it survives
-    :class:`openmm.XmlSerializer` round trips.  Only the HSHAKE integrator
-    enforces it: other integrators see a force that does nothing.
-
-    Parameters
-    ----------
-    system : openmm.System
-    a, b, c : int
-        Particle indices.
-    angle : openmm.unit.Quantity or float
-        Target angle, strictly between 0 and 180 degrees; bare floats are
-        radians.
-
-    Returns
-    -------
-    int
-        Index of the angle within the carrier force.
-    """
-    con = AngleConstraint(a, b, c, angle)
-    _check_particles(system, con.particles)
-    force = _carrier(system, openmm.CustomAngleForce, ANGLE_CARRIER_NAME, _ANGLE_MARKER)
-    return force.addAngle(*con.particles, [con.target])
-
-
-def add_torsion_constraint(system, a, b, c, d, angle):
-    """Store a torsion constraint a-b-c-d in ``system``.
-
-    Like :func:`add_angle_constraint`, with a zero-energy
-    :class:`openmm.CustomTorsionForce` named :data:`TORSION_CARRIER_NAME`.
-
-    Parameters
-    ----------
-    system : openmm.System
-    a, b, c, d : int
-        Particle indices.
-    angle : openmm.unit.Quantity or float
-        Target signed dihedral (IUPAC convention); bare floats are radians.
-        Wrapped into (-π, π].
-
-    Returns
-    -------
-    int
-        Index of the torsion within the carrier force.
-    """
-    con = TorsionConstraint(a, b, c, d, angle)
-    _check_particles(system, con.particles)
-    force = _carrier(system, openmm.CustomTorsionForce, TORSION_CARRIER_NAME, _TORSION_MARKER)
-    return force.addTorsion(*con.particles, [con.target])
-
-
-def _target_slot(force, n_parameters, getter):
-    names = [getter(i) for i in range(n_parameters)]
-    if _TARGET_PARAMETER not in names:
-        raise ValueError(
-            f"force {force.getName()!r} looks like an HSHAKE carrier but has no "
-            f"per-term parameter {_TARGET_PARAMETER!r}"
-        )
-    return names.index(_TARGET_PARAMETER)
-
-
-def constraints_from_system(system, platform=None):
-    """Every HSHAKE constraint stored in ``system``, as a :class:`ConstraintSet`.
-
-    Order: the System's distance constraints (``system.getConstraintParameters``)
-    in their order, then the angle carriers' angles, then the torsion
-    carriers' torsions.
-
-    Parameters
-    ----------
-    system : openmm.System
-    platform : {"reference", "cpu"} or None
-        Kernel platform of the returned set.
-    """
-    items = []
-    for i in range(system.getNumConstraints()):
-        p, q, d = system.getConstraintParameters(i)
-        items.append(DistanceConstraint(p, q, d))
-    for force in _carriers(system, openmm.CustomAngleForce, ANGLE_CARRIER_NAME, _ANGLE_MARKER):
-        slot = _target_slot(force, force.getNumPerAngleParameters(),
-                            force.getPerAngleParameterName)
-        for i in range(force.getNumAngles()):
-            a, b, c, params = force.getAngleParameters(i)
-            items.append(AngleConstraint(a, b, c, float(params[slot])))
-    for force in _carriers(system, openmm.CustomTorsionForce, TORSION_CARRIER_NAME,
-                           _TORSION_MARKER):
-        slot = _target_slot(force, force.getNumPerTorsionParameters(),
-                            force.getPerTorsionParameterName)
-        for i in range(force.getNumTorsions()):
-            a, b, c, d, params = force.getTorsionParameters(i)
-            items.append(TorsionConstraint(a, b, c, d, float(params[slot])))
-    return ConstraintSet(items, system.getNumParticles(), platform=platform)
-
-
-def carrier_force_groups(system):
-    """Sorted tuple of the force groups that hold HSHAKE carrier forces.
-
-    The integrator leaves these groups out when it asks OpenMM for forces.
-    """
-    groups = set()
-    for cls, name, marker in (
-        (openmm.CustomAngleForce, ANGLE_CARRIER_NAME, _ANGLE_MARKER),
-        (openmm.CustomTorsionForce, TORSION_CARRIER_NAME, _TORSION_MARKER),
-    ):
-        groups.update(f.getForceGroup() for f in _carriers(system, cls, name, marker))
-    return tuple(sorted(groups))

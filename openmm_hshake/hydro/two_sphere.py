@@ -85,8 +85,8 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.special import zeta
 
-from . import units
-from .platforms.reference.mobility import cross_matrix, free_rpy_blocks
+from .. import units
+from .blocks import cross_matrix, free_rpy_blocks
 
 __all__ = [
     "SCALAR_NAMES",
@@ -565,7 +565,7 @@ def far_field_resistance_scalars(s):
 # the table and its interpolant
 # ---------------------------------------------------------------------------
 def _table_path():
-    return resources.files("openmm_hshake").joinpath(
+    return resources.files("openmm_hshake.hydro").joinpath(
         "data", "two_sphere_resistance", "equal_spheres.txt")
 
 

@@ -56,8 +56,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import analysis, dynamics, units
-from .errors import HSHAKEError
+from .. import analysis, dynamics, units
+from ..errors import HSHAKEError
 
 __all__ = ["integrate", "observed_orders", "Problem", "ReferenceRun", "ErrorStudy",
            "PROBLEMS", "make_problem", "problem_from_setup", "openmm_force_function",
@@ -193,7 +193,7 @@ def openmm_force_function(system, platform="Reference", properties=None):
     import openmm
     import openmm.unit as u
 
-    from .constraints import carrier_force_groups
+    from ..openmm.carriers import carrier_force_groups
 
     groups = set(range(32)) - set(carrier_force_groups(system))
     context = openmm.Context(system, openmm.VerletIntegrator(1.0 * u.femtosecond),
@@ -269,8 +269,8 @@ def rpy_chain5(**_ignored):
     −1.5 along z on the last), four distance constraints.  Time and length
     are dimensionless; D = 2a = 2.
     """
-    from .constraints import ConstraintSet, DistanceConstraint
-    from .mobility import RPY
+    from ..constraints import ConstraintSet, DistanceConstraint
+    from ..hydro import RPY
 
     rng = np.random.default_rng(3)
     n, d = 5, 2.4
@@ -844,7 +844,7 @@ def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hsh
     for s in schemes:
         if s not in dynamics.SCHEMES:
             raise ValueError(f"unknown scheme {s!r}; choose from {dynamics.SCHEMES}")
-    from .hshake import SOLVERS
+    from ..constraints.solvers import SOLVERS
     for s in solvers:
         if s not in SOLVERS:
             raise ValueError(f"unknown solver {s!r}; choose from {SOLVERS}")

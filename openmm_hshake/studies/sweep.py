@@ -23,7 +23,8 @@ import traceback
 
 import numpy as np
 
-from . import analysis, scenes
+from .. import analysis
+from . import scenes
 
 __all__ = ["RUN_PARAMETERS", "parse_grid", "run_member", "sweep", "SweepResult"]
 
@@ -88,7 +89,7 @@ def run_member(scene, parameters, steps=None, platform="cpu"):
     import openmm
     import openmm.unit as u
 
-    from .integrator import HSHAKEIntegrator
+    from ..openmm.integrator import HSHAKEIntegrator
 
     params = dict(parameters)
     run = {k: params.pop(k) for k in RUN_PARAMETERS if k in params}

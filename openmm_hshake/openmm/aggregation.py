@@ -31,8 +31,9 @@ import json
 import numpy as np
 import openmm.unit as u
 
-from . import units
-from .constraints import AngleConstraint, DistanceConstraint, TorsionConstraint
+from .. import units
+from ..constraints.geometry import bond_angle, dihedral
+from ..constraints import AngleConstraint, DistanceConstraint, TorsionConstraint
 
 __all__ = ["find_contacts", "joint_constraints", "Clusters", "AggregationReporter",
            "MIN_SINE"]
@@ -44,19 +45,6 @@ MIN_SINE = 0.1
 def _sin_angle(x, a, b, c):
     u_, v_ = x[a] - x[b], x[c] - x[b]
     return np.linalg.norm(np.cross(u_, v_)) / (np.linalg.norm(u_) * np.linalg.norm(v_))
-
-
-def _angle(x, a, b, c):
-    u_, v_ = x[a] - x[b], x[c] - x[b]
-    return float(np.arctan2(np.linalg.norm(np.cross(u_, v_)), u_ @ v_))
-
-
-def _dihedral(x, a, b, c, d):
-    b0, b1, b2 = x[a] - x[b], x[c] - x[b], x[d] - x[c]
-    n1 = b1 / np.linalg.norm(b1)
-    v = b0 - (b0 @ n1) * n1
-    w = b2 - (b2 @ n1) * n1
-    return float(np.arctan2(np.cross(n1, v) @ w, v @ w))
 
 
 def _is_rigid_body(x, members):
@@ -106,21 +94,21 @@ def joint_constraints(x, cluster_a, cluster_b, p, q):
     if len(a) >= 2:
         p1, s = _best_reference(x, a, p, q)
         sines.append(s)
-        out.append(AngleConstraint(p1, p, q, _angle(x, p1, p, q)))
+        out.append(AngleConstraint(p1, p, q, bond_angle(x, p1, p, q)))
     if len(b) >= 2:
         q1, s = _best_reference(x, b, q, p)
         sines.append(s)
-        out.append(AngleConstraint(p, q, q1, _angle(x, p, q, q1)))
+        out.append(AngleConstraint(p, q, q1, bond_angle(x, p, q, q1)))
     if p1 is not None and q1 is not None:
-        out.append(TorsionConstraint(p1, p, q, q1, _dihedral(x, p1, p, q, q1)))
+        out.append(TorsionConstraint(p1, p, q, q1, dihedral(x, p1, p, q, q1)))
     if p1 is not None and _is_rigid_body(x, a):
         p2, s = _best_reference(x, a, p1, p, exclude=(p,))
         sines.append(s)
-        out.append(TorsionConstraint(p2, p1, p, q, _dihedral(x, p2, p1, p, q)))
+        out.append(TorsionConstraint(p2, p1, p, q, dihedral(x, p2, p1, p, q)))
     if q1 is not None and _is_rigid_body(x, b):
         q2, s = _best_reference(x, b, q1, q, exclude=(q,))
         sines.append(s)
-        out.append(TorsionConstraint(p, q, q1, q2, _dihedral(x, p, q, q1, q2)))
+        out.append(TorsionConstraint(p, q, q1, q2, dihedral(x, p, q, q1, q2)))
     if sines and min(sines) < MIN_SINE:
         return None
     return out

@@ -93,9 +93,9 @@ import math
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
-from . import units
-from ._linalg import serial_blas
-from .platforms.reference.mobility import cross_matrix
+from .. import units
+from .._linalg import serial_blas
+from .blocks import cross_matrix
 
 __all__ = [
     "STRESSLET_BASIS",

@@ -33,12 +33,12 @@ moderate gaps then overshoot a chain's friction by up to 26 %).
 
 The torque-free translational mobility (what HSHAKE uses) is the UF block of
 the 6N×6N M, i.e. the inverse of the Schur complement of R.  Up to
-``DENSE_LIMIT`` beads M is formed densely (cached per configuration);
+``DENSE_BEAD_LIMIT`` beads M is formed densely (cached per configuration);
 without stresslets and above that limit, :meth:`apply` solves
 (I + M_ff ΔR) u = M_ff f by GMRES with matrix-free far-field products,
 preconditioned by the sparse LU of I + M_loc ΔR (M_loc: the far-field blocks
 on ΔR's sparsity pattern).  The stresslet term is dense: with stresslets
-there is no matrix-free path yet, and more than ``DENSE_LIMIT`` beads raise.
+there is no matrix-free path yet, and more than ``DENSE_BEAD_LIMIT`` beads raise.
 """
 
 from __future__ import annotations
@@ -51,10 +51,10 @@ import scipy.sparse
 import scipy.sparse.linalg
 
 from . import sphere_wall, stresslet, two_sphere
-from ._linalg import serial_blas
-from .errors import ConvergenceError, OverlapError
-from .mobility import MobilityModel, _WallModel
-from .platforms.reference.mobility import grand_blocks
+from .._linalg import serial_blas
+from ..errors import ConvergenceError, OverlapError
+from .base import MobilityModel, WallModel
+from .blocks import grand_blocks
 
 __all__ = ["LubricatedRPY", "LubricatedRPYWall", "DEFAULT_PAIR_CUTOFF"]
 
@@ -71,8 +71,9 @@ DEFAULT_PAIR_CUTOFF = 3.0
 #: and V (``docs/validation.md``): an empirical choice, not a derived one.
 WALL_SCREENING_LENGTH = 4.0
 
-#: Beads up to which the grand mobility is formed densely.
-DENSE_LIMIT = 400
+#: Beads up to which the grand mobility is formed densely (not the constraint
+#: solvers' :data:`~openmm_hshake.constraints.solvers.base.GLOBAL_DENSE_LIMIT`).
+DENSE_BEAD_LIMIT = 400
 
 
 def _pair_list(x, cutoff):
@@ -152,6 +153,15 @@ class _LubricatedModel(MobilityModel):
     def stresslets(self):
         """Whether the far field includes the beads' stresslets (FTS level)."""
         return self._stresslets
+
+    def serial_parameters(self):
+        return {**super().serial_parameters(), "pair_cutoff": self._cutoff,
+                "stresslets": float(self._stresslets)}
+
+    @classmethod
+    def serial_kwargs(cls, values):
+        return {**super().serial_kwargs(values), "pair_cutoff": float(values["pair_cutoff"]),
+                "stresslets": bool(values["stresslets"])}
 
     def __repr__(self):
         extra = f", wall_z={self._wall_z!r}" if self.has_wall else ""
@@ -259,10 +269,10 @@ class _LubricatedModel(MobilityModel):
         return m
 
     def _check_dense(self, n):
-        if n > DENSE_LIMIT:
+        if n > DENSE_BEAD_LIMIT:
             raise NotImplementedError(
                 f"{type(self).__name__}: the dense lubricated mobility is limited to "
-                f"{DENSE_LIMIT} beads (got {n}); above it only apply() without stresslets "
+                f"{DENSE_BEAD_LIMIT} beads (got {n}); above it only apply() without stresslets "
                 "(stresslets=False) is available")
 
     def grand_resistance(self, positions):
@@ -281,7 +291,7 @@ class _LubricatedModel(MobilityModel):
     def apply(self, positions, forces, torques=None):
         """Velocities (and angular velocities) from forces (and torques).
 
-        Dense up to :data:`DENSE_LIMIT` beads, GMRES above (see the module
+        Dense up to :data:`DENSE_BEAD_LIMIT` beads, GMRES above (see the module
         docstring).  Arguments and returns as
         :meth:`openmm_hshake.mobility.MobilityModel.apply`.
         """
@@ -293,7 +303,7 @@ class _LubricatedModel(MobilityModel):
         rhs = np.concatenate([f, t])
         if self._cache is not None and self._cache[0] == x.tobytes():
             v = self._cache[1] @ rhs
-        elif n <= DENSE_LIMIT:
+        elif n <= DENSE_BEAD_LIMIT:
             v = self._solve_dense(x, rhs)
         elif self._stresslets:
             self._check_dense(n)
@@ -412,7 +422,7 @@ class LubricatedRPY(_LubricatedModel):
     far_field = "rpy"
 
 
-class LubricatedRPYWall(_WallModel, _LubricatedModel):
+class LubricatedRPYWall(WallModel, _LubricatedModel):
     """Rotne–Prager–Blake above a wall, with exact sphere–wall and pair lubrication.
 
     Parameters

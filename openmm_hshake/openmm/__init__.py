@@ -1,0 +1,19 @@
+"""Everything that imports OpenMM: the integrator, constraint carriers, reporters, aggregation.
+
+* :mod:`.integrator`: :class:`HSHAKEIntegrator` (an ``openmm.CustomIntegrator``)
+  and :func:`restore_integrator`;
+* :mod:`.carriers`: angle and torsion constraints stored in an ``openmm.System``;
+* :mod:`.reporters`: :class:`HSHAKEReporter`, per-step solver statistics;
+* :mod:`.aggregation`: type-(2) runs, rigid bonds formed on contact.
+
+(The package is ``openmm_hshake.openmm``; ``import openmm`` inside it still
+means OpenMM itself, imports being absolute.)
+"""
+
+from .aggregation import AggregationReporter
+from .carriers import add_angle_constraint, add_torsion_constraint, constraints_from_system
+from .integrator import HSHAKEIntegrator, restore_integrator
+from .reporters import HSHAKEReporter
+
+__all__ = ["HSHAKEIntegrator", "restore_integrator", "HSHAKEReporter", "AggregationReporter",
+           "add_angle_constraint", "add_torsion_constraint", "constraints_from_system"]
