@@ -27,8 +27,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from axisymmetric_oracle import axial_chain_friction  # noqa: E402
 
-from openmm_hshake import (RPY, LubricatedRPY, LubricatedRPYWall, RPYWall,  # noqa: E402
-                           sphere_wall, two_sphere)
+from openmm_hshake import RPY, LubricatedRPY, LubricatedRPYWall, RPYWall  # noqa: E402
+from openmm_hshake.hydro import sphere_wall, two_sphere  # noqa: E402
 from openmm_hshake.analysis import friction_eq62  # noqa: E402
 from openmm_hshake.studies.paper.data import PAPER_TABLE_IV, PAPER_TABLE_V  # noqa: E402
 

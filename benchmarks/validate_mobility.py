@@ -459,7 +459,6 @@ def two_spheres(table_path, platform):
     rel_jef = (self_fn["XC"] - pair_fn["XC"]) / jef - 1.0
 
     far = s >= 3.0
-    checks = []
     # far-field behaviour: (exact − RPY) s'^p → c; fit c0 + c1 s'^-2 + c2 s'^-4 over s' in [3, 4.5]
     far_field = (("x11a", 4, -15.0 / 4.0), ("y11a", 6, -17.0 / 16.0), ("x12a", 7, 75.0 / 4.0))
     fits = {}
@@ -572,7 +571,7 @@ def chains(platform):
 
     rows = []
     for row in PAPER_TABLE_V:
-        n, (c63, c62, c58, cstar, ux, _) = int(row[0]), row[1:]
+        n, (_, c62, c58, _, ux, _) = int(row[0]), row[1:]
         length = n + 0.1 * (n - 1)
         h = 10.0 * length
         c_free = friction_eq62(free, chain_positions(n, 0.0))
@@ -600,7 +599,7 @@ def chains(platform):
     rows = []
     h = 0.5 + 1e-6
     for row in PAPER_TABLE_IV:
-        n, (c63, c62, c58, cstar, spin, ux, _) = int(row[0]), row[1:]
+        n, (_, c62, c58, _, spin, ux, _) = int(row[0]), row[1:]
         pos = chain_positions(n, h)
         c_wall = friction_eq62(wall, pos)
         c58_wall = friction_eq58(wall, pos)

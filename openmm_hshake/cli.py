@@ -8,7 +8,7 @@
     Error against run time: every scheme × solver × time step × tolerance of
     a grid against a converged reference run; prints a table and the
     observed orders, writes CSV, JSON and a PNG (Pareto front marked) into
-    ``OUTPUT/`` (:func:`openmm_hshake.accuracy.error_vs_time`).
+    ``OUTPUT/`` (:func:`openmm_hshake.studies.accuracy.error_vs_time`).
 ``openmm-hshake reproduce NAME [--output DIR] [--json] [--quick]``
     Regenerate a result of the paper (``table-iv``, ``table-v``,
     ``pair-rsd``, ``pair-rsq``, ``tilted-wall-rsd``, ``tilted-wall-rsq``,
@@ -35,7 +35,7 @@ import openmm
 import openmm.app as app
 import openmm.unit as u
 
-from . import analysis, dynamics
+from . import analysis, dynamics, hydro, platforms
 from .constraints import solvers as hshake
 from .openmm import AggregationReporter, HSHAKEIntegrator, HSHAKEReporter
 from .studies import accuracy, scenes
@@ -354,10 +354,10 @@ def main(argv=None):
     p.add_argument("--timestep", type=float, help="time step in seconds")
     p.add_argument("--scheme", choices=dynamics.SCHEMES)
     p.add_argument("--solver", choices=hshake.SOLVERS, default="hshake")
-    p.add_argument("--mobility", choices=sorted(scenes._MOBILITIES))
+    p.add_argument("--mobility", choices=list(hydro.MODELS))
     p.add_argument("--tolerance", type=float, help="relative constraint tolerance")
     p.add_argument("--max-iterations", type=_positive_int, default=1000)
-    p.add_argument("--platform", choices=["reference", "cpu"], default=None,
+    p.add_argument("--platform", choices=list(platforms.PLATFORMS), default=None,
                    help="kernel platform (default: fastest)")
     p.add_argument("--openmm-platform", default="CPU", help="OpenMM platform for forces")
     p.add_argument("--report-interval", type=_positive_int, help="steps between frames")
@@ -389,9 +389,9 @@ def main(argv=None):
     p.add_argument("--repeats", type=_positive_int, default=1, help="timed runs per point (median)")
     p.add_argument("--max-iterations", type=_positive_int, default=1000)
     p.add_argument("--time-limit", type=float, help="abort a run after this many seconds")
-    p.add_argument("--mobility", choices=sorted(scenes._MOBILITIES))
+    p.add_argument("--mobility", choices=list(hydro.MODELS))
     p.add_argument("--n-beads", type=_positive_int, help="beads of chain32 / friction-chain")
-    p.add_argument("--platform", choices=["reference", "cpu"], default=None,
+    p.add_argument("--platform", choices=list(platforms.PLATFORMS), default=None,
                    help="kernel platform (default: fastest)")
     p.add_argument("--openmm-platform", default="Reference",
                    help="OpenMM platform for forces (default Reference: double precision)")

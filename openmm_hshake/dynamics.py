@@ -31,6 +31,7 @@ import dataclasses
 
 from . import units
 from .constraints import solvers
+from .registry import Registry
 from .errors import (ConstraintGeometryError, ConvergenceError, NonFiniteForceError,
                      WallPenetrationError)
 from .results import StepReport
@@ -61,8 +62,11 @@ class Scheme:
     label : str
         The method's name in messages ("RK4 stage 2").
     order : int
-        Formal order of the unconstrained predictor (the step's order after
-        the t0 correction is measured in ``docs/accuracy.md``).
+        Formal order of the unconstrained predictor.
+    step_order : int
+        Order of the whole constrained step (predictor, then the correction
+        with μ and ∇σ at t0), as measured in ``docs/accuracy.md``: 1 for the
+        paper's RK4 + correction, 4 when every stage is projected.
     summary : str
     """
 
@@ -74,6 +78,7 @@ class Scheme:
     projected: bool = False
     label: str = "Euler"
     order: int = 1
+    step_order: int = 1
     summary: str = ""
 
 
@@ -81,7 +86,7 @@ _RK4 = dict(stages=((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), weights=(1.0, 2.0,
             denominator=6.0, label="RK4", order=4)
 
 #: name -> Scheme, in code order.
-SCHEME_REGISTRY = {}
+SCHEME_REGISTRY = Registry("scheme")
 #: The registered names in code order.
 SCHEMES = ()
 
@@ -89,47 +94,30 @@ SCHEMES = ()
 def register_scheme(scheme):
     """Add a :class:`Scheme`; its name and code must both be new.  Returns it."""
     global SCHEMES
-    if scheme.name in SCHEME_REGISTRY:
-        raise ValueError(f"a scheme named {scheme.name!r} is registered already")
-    taken = {s.code: s.name for s in SCHEME_REGISTRY.values()}
-    if scheme.code in taken:
-        raise ValueError(f"scheme code {scheme.code} belongs to {taken[scheme.code]!r}: "
-                         "serialisation codes are never reused")
     if len(scheme.stages) != len(scheme.weights) or scheme.stages[:1] != ((),) or any(
             len(a) != i for i, a in enumerate(scheme.stages)):
         raise ValueError(f"scheme {scheme.name!r}: stages must be (), (a10,), (a20, a21), … "
                          "with one weight per stage")
-    SCHEME_REGISTRY[scheme.name] = scheme
-    ordered = sorted(SCHEME_REGISTRY.values(), key=lambda s: s.code)
-    SCHEME_REGISTRY.clear()
-    SCHEME_REGISTRY.update((s.name, s) for s in ordered)
-    SCHEMES = tuple(SCHEME_REGISTRY)
+    SCHEME_REGISTRY.register(scheme)
+    SCHEMES = SCHEME_REGISTRY.names
     return scheme
 
 
 def unregister_scheme(name):
     """Remove a scheme (for tests that register their own)."""
     global SCHEMES
-    del SCHEME_REGISTRY[name]
-    SCHEMES = tuple(SCHEME_REGISTRY)
+    SCHEME_REGISTRY.unregister(name)
+    SCHEMES = SCHEME_REGISTRY.names
 
 
 def get_scheme(scheme):
     """The :class:`Scheme` named ``scheme`` (or ``scheme`` itself if it is one)."""
-    if isinstance(scheme, Scheme):
-        return scheme
-    try:
-        return SCHEME_REGISTRY[scheme]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown scheme {scheme!r}; choose one of {SCHEMES}") from None
+    return scheme if isinstance(scheme, Scheme) else SCHEME_REGISTRY.lookup(scheme)
 
 
 def scheme_by_code(code):
     """The :class:`Scheme` with serialisation code ``code``."""
-    for scheme in SCHEME_REGISTRY.values():
-        if scheme.code == int(code):
-            return scheme
-    raise ValueError(f"no scheme has code {code!r}")
+    return SCHEME_REGISTRY.by_code(code)
 
 
 # The codes of release 0.1.0; never renumber.
@@ -137,7 +125,7 @@ register_scheme(Scheme("euler", 0, stages=((),), weights=(1.0,),
                        summary="explicit Euler (Eq. 9)"))
 register_scheme(Scheme("rk4", 1, **_RK4, summary="classic RK4 (Eqs. 10–11), then the t0 "
                                                   "correction: first order overall"))
-register_scheme(Scheme("rk4_projected", 2, **_RK4, projected=True,
+register_scheme(Scheme("rk4_projected", 2, **_RK4, projected=True, step_order=4,
                        summary="RK4 with every stage projected: fourth order"))
 
 

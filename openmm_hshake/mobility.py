@@ -4,4 +4,4 @@ from .hydro import (RPY, FreeDraining, LubricatedRPY, LubricatedRPYWall, Mobilit
                     RPYWall, WallModel)
 
 __all__ = ["MobilityModel", "FreeDraining", "RPY", "RPYWall", "LubricatedRPY",
-           "LubricatedRPYWall"]
+           "LubricatedRPYWall", "WallModel"]

@@ -24,6 +24,7 @@ import dataclasses
 import importlib
 
 from ..errors import PlatformNotAvailableError
+from ..registry import Registry
 from .protocol import check_platform
 
 __all__ = ["PlatformEntry", "PLATFORMS", "register_platform", "get_platform",
@@ -53,8 +54,8 @@ class PlatformEntry:
     speed_rank: int
 
 
-#: name -> PlatformEntry.
-PLATFORMS = {}
+#: name -> PlatformEntry, in code order; code 0 means "none chosen".
+PLATFORMS = Registry("platform", reserved=(0,))
 #: The names, fastest first.
 PLATFORM_ORDER = ()
 
@@ -65,15 +66,9 @@ _failures = {}
 def register_platform(name, code, module, speed_rank):
     """Register a platform package; its name and code must both be new."""
     global PLATFORM_ORDER
-    if name in PLATFORMS:
-        raise ValueError(f"a platform named {name!r} is registered already")
-    taken = {e.code: e.name for e in PLATFORMS.values()}
-    if code == 0 or code in taken:
-        raise ValueError(f"platform code {code} is {'reserved' if code == 0 else taken[code]!r}"
-                         ": serialisation codes are never reused")
-    PLATFORMS[name] = PlatformEntry(name, int(code), module, int(speed_rank))
+    entry = PLATFORMS.register(PlatformEntry(name, int(code), module, int(speed_rank)))
     PLATFORM_ORDER = tuple(sorted(PLATFORMS, key=lambda k: PLATFORMS[k].speed_rank))
-    return PLATFORMS[name]
+    return entry
 
 
 # The codes of release 0.1.0; never renumber.
@@ -128,24 +123,12 @@ def get_platform(name=None):
 
 def platform_code(name):
     """The serialisation code of platform ``name``; 0 for ``None`` (fastest that loads)."""
-    if name is None:
-        return 0
-    try:
-        return PLATFORMS[name].code
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown platform {name!r}; choose one of {sorted(PLATFORMS)} "
-                         "or None") from None
+    return 0 if name is None else PLATFORMS.lookup(name).code
 
 
 def platform_from_code(code):
     """The platform name stored as ``code`` (``None`` for 0)."""
-    code = int(code)
-    if code == 0:
-        return None
-    for entry in PLATFORMS.values():
-        if entry.code == code:
-            return entry.name
-    raise ValueError(f"no platform has code {code}")
+    return None if int(code) == 0 else PLATFORMS.by_code(code).name
 
 
 def available_platforms():

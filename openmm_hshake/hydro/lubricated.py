@@ -11,16 +11,16 @@ models add both in the resistance formulation of Durlofsky, Brady & Bossis
     M = R⁻¹,
 
 * ΔR_S = [M∞_FTS⁻¹]_FT,FT − (M∞_FT)⁻¹, in unbounded fluid: the stresslet
-  part of the many-body far field (:mod:`openmm_hshake.stresslet`);
+  part of the many-body far field (:mod:`openmm_hshake.hydro.stresslet`);
   positive semi-definite (a block of an inverse exceeds the inverse of the
   block).  Without a wall M_ff⁻¹ + ΔR_S is simply [M∞_FTS⁻¹]_FT,FT.  With a
   wall it is screened near the wall (:data:`WALL_SCREENING_LENGTH`, an
   empirical weight chosen by measurement).
-* R²ᴮ_exact is the exact two-sphere resistance (:mod:`openmm_hshake.two_sphere`)
+* R²ᴮ_exact is the exact two-sphere resistance (:mod:`openmm_hshake.hydro.two_sphere`)
   and R²ᴮ_ff the same far field (FTS) for the isolated pair, so the pair
   term is what the far field misses for that pair alone;
 * Rʷ_exact is the exact one-sphere–wall resistance
-  (:mod:`openmm_hshake.sphere_wall`) and Rʷ_ff the inverse of the bead's
+  (:mod:`openmm_hshake.hydro.sphere_wall`) and Rʷ_ff the inverse of the bead's
   Rotne–Prager–Blake 6×6 self block (tr coupling included).
 
 An isolated pair and a single sphere at a wall are exact by construction.
@@ -293,7 +293,7 @@ class _LubricatedModel(MobilityModel):
 
         Dense up to :data:`DENSE_BEAD_LIMIT` beads, GMRES above (see the module
         docstring).  Arguments and returns as
-        :meth:`openmm_hshake.mobility.MobilityModel.apply`.
+        :meth:`openmm_hshake.hydro.MobilityModel.apply`.
         """
         x = self._prepare(positions)
         n = len(x)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from ..registry import Registry
 from .base import MobilityModel
 from .farfield import RPY, FreeDraining, RPYWall
 from .lubricated import LubricatedRPY, LubricatedRPYWall
@@ -39,50 +40,32 @@ class ModelEntry:
 
 
 #: name -> ModelEntry, in code order.
-MODELS = {}
+MODELS = Registry("mobility model")
 
 
 def register_model(cls, code):
     """Register ``cls`` (a MobilityModel subclass with a new ``model`` name) under ``code``."""
     if not (isinstance(cls, type) and issubclass(cls, MobilityModel)):
         raise TypeError(f"{cls!r} is not a MobilityModel subclass")
-    name = cls.model
-    if not isinstance(name, str) or not name:
+    if not isinstance(cls.model, str) or not cls.model:
         raise ValueError(f"{cls.__name__}.model must be a non-empty name")
-    if name in MODELS:
-        raise ValueError(f"a mobility model named {name!r} is registered already")
-    taken = {e.code: e.name for e in MODELS.values()}
-    if int(code) in taken:
-        raise ValueError(f"model code {code} belongs to {taken[int(code)]!r}: serialisation "
-                         "codes are never reused")
-    MODELS[name] = ModelEntry(name, int(code), cls)
-    ordered = sorted(MODELS.values(), key=lambda e: e.code)
-    MODELS.clear()
-    MODELS.update((e.name, e) for e in ordered)
+    MODELS.register(ModelEntry(cls.model, int(code), cls))
     return cls
 
 
 def unregister_model(name):
     """Remove a model (for tests that register their own)."""
-    del MODELS[name]
+    MODELS.unregister(name)
 
 
 def get_model(name):
     """The :class:`ModelEntry` of the model named ``name``."""
-    try:
-        return MODELS[name]
-    except KeyError:
-        raise ValueError(f"unknown mobility model {name!r}; choose one of "
-                         f"{list(MODELS)}") from None
+    return MODELS.lookup(name)
 
 
 def model_by_code(code):
     """The :class:`ModelEntry` with serialisation code ``code``."""
-    for entry in MODELS.values():
-        if entry.code == int(code):
-            return entry
-    raise ValueError(f"no mobility model has code {code!r} (known: "
-                     f"{ {e.code: e.name for e in MODELS.values()} })")
+    return MODELS.by_code(code)
 
 
 # The codes of release 0.1.0; never renumber.

@@ -34,7 +34,7 @@ element of the symmetric resistance, so f_tr = (4/3) t_tt exactly.
 
 Examples
 --------
->>> from openmm_hshake.sphere_wall import wall_resistance_functions
+>>> from openmm_hshake.hydro.sphere_wall import wall_resistance_functions
 >>> r = wall_resistance_functions([1e-3, 1.0, 10.0])
 >>> [round(float(v), 4) for v in r.f_tt]
 [4.64, 1.3828, 1.0538]

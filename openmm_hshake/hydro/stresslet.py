@@ -414,7 +414,7 @@ def pair_ft_effective_resistance(r_vec, radius, viscosity):
     -------
     numpy.ndarray, shape (m, 12, 12) or (12, 12)
         R with [F1; F2; T1; T2] = R [U1; U2; Ω1; Ω2], the layout of
-        :func:`openmm_hshake.two_sphere.pair_resistance`; for each pair it
+        :func:`openmm_hshake.hydro.two_sphere.pair_resistance`; for each pair it
         equals ``ft_effective_resistance([x1, x2], radius, viscosity)``.
 
     Raises

@@ -112,8 +112,8 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
     -----
     * Constraints: distance constraints come from ``System.addConstraint``;
       angle and torsion constraints from the carriers written by
-      :func:`openmm_hshake.constraints.add_angle_constraint` and
-      :func:`~openmm_hshake.constraints.add_torsion_constraint`.  Their force
+      :func:`openmm_hshake.openmm.carriers.add_angle_constraint` and
+      :func:`~openmm_hshake.openmm.carriers.add_torsion_constraint`.  Their force
       groups are never evaluated.
     * Precision: the integrator computes in float64 and keeps a float64 copy
       of the positions in the per-DOF variable ``hshake_positions`` when the

@@ -20,7 +20,7 @@ Each run is a plain loop of :func:`openmm_hshake.dynamics.step` calls.  The
 forces come from the scene's OpenMM ``System`` through an ``openmm.Context``
 (with a ``VerletIntegrator`` that never steps) on OpenMM's ``Reference``
 platform: ``setPositions`` and ``getState(getForces=True, groups=...)`` with
-the groups :class:`~openmm_hshake.integrator.HSHAKEIntegrator` evaluates
+the groups :class:`~openmm_hshake.openmm.integrator.HSHAKEIntegrator` evaluates
 (every group except those holding the angle/torsion constraint carriers).
 The wall time is ``time.perf_counter`` around the whole loop, so it includes
 the OpenMM force evaluations, the mobility products, the constraint solve
@@ -174,7 +174,7 @@ def openmm_force_function(system, platform="Reference", properties=None):
     A Context with a ``VerletIntegrator`` (never stepped) evaluates the
     forces of every force group except those of the constraint carriers
     (:func:`openmm_hshake.constraints.carrier_force_groups`), exactly the
-    groups :class:`~openmm_hshake.integrator.HSHAKEIntegrator` uses.
+    groups :class:`~openmm_hshake.openmm.integrator.HSHAKEIntegrator` uses.
 
     Parameters
     ----------
@@ -210,7 +210,7 @@ def openmm_force_function(system, platform="Reference", properties=None):
 
 
 def _scene_observable(setup, x0, force_fn):
-    """(observable, name, relative) for a :class:`~openmm_hshake.scenes.SceneSetup`."""
+    """(observable, name, relative) for a :class:`~openmm_hshake.studies.scenes.SceneSetup`."""
     import openmm.unit as u
 
     dia = 2.0 * setup.mobility.radius.value_in_unit(u.nanometer)
@@ -240,7 +240,7 @@ def _scene_observable(setup, x0, force_fn):
 
 
 def problem_from_setup(setup, openmm_platform="Reference"):
-    """A :class:`Problem` from a :class:`~openmm_hshake.scenes.SceneSetup`.
+    """A :class:`Problem` from a :class:`~openmm_hshake.studies.scenes.SceneSetup`.
 
     Mass-0 particles are not supported here (the scenes have none).
     """
@@ -416,7 +416,7 @@ class ReferenceRun:
 
     def __post_init__(self):
         if self.spread is None:
-            p = 4 if self.scheme == "rk4_projected" else 1
+            p = dynamics.get_scheme(self.scheme).step_order
             self.spread = np.asarray(self.error_estimate, dtype=float) * (2 ** p - 1)
 
     def as_dict(self):
@@ -441,7 +441,7 @@ def compute_reference(problem, t_end, sample_times, timestep, scheme="rk4_projec
         try:
             coarse, _ = _run(problem, scheme, solver, 2 * timestep, tolerance, t_end,
                              sample_times, max_iterations)
-            p = 4 if scheme == "rk4_projected" else 1
+            p = dynamics.get_scheme(scheme).step_order
             spread = _rms(coarse, frames, problem.length_scale)
             est = spread / (2 ** p - 1)
         except ValueError:  # sample times not multiples of 2 δt_ref
@@ -788,8 +788,8 @@ def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hsh
     Parameters
     ----------
     scene : str, SceneSetup or Problem
-        A scene name (:data:`openmm_hshake.scenes.SCENES` or :data:`PROBLEMS`),
-        a :class:`~openmm_hshake.scenes.SceneSetup` or a :class:`Problem`.
+        A scene name (:data:`openmm_hshake.studies.scenes.SCENES` or :data:`PROBLEMS`),
+        a :class:`~openmm_hshake.studies.scenes.SceneSetup` or a :class:`Problem`.
     schemes : sequence of str
         Of :data:`openmm_hshake.dynamics.SCHEMES`.
     timesteps : sequence of float
@@ -797,7 +797,7 @@ def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hsh
         scenes); ``t_end`` and the sample times must be integer multiples of
         each.  Default: the paper's δt × (4, 2, 1, 1/2).
     solvers : sequence of str
-        Of :data:`openmm_hshake.hshake.SOLVERS`.
+        Of :data:`openmm_hshake.constraints.solvers.SOLVERS`.
     tolerances : sequence of float
         Constraint tolerances χ.  The tightest is the main one, run at every
         time step; the others run at ``tolerance_timesteps``.

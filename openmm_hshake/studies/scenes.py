@@ -13,8 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import openmm.unit as u
 
-from .. import builders
-from ..hydro import RPY, FreeDraining, LubricatedRPY, LubricatedRPYWall, RPYWall
+from .. import builders, hydro
 
 __all__ = ["SceneSetup", "SCENES", "make_scene", "DIAMETER", "VISCOSITY", "SEDIMENTATION_FORCE"]
 
@@ -22,9 +21,6 @@ DIAMETER = 1.0 * u.micrometer
 VISCOSITY = 1.0e-3 * u.pascal * u.second
 SEDIMENTATION_FORCE = 5.1313e-15 * u.newton
 TEMPERATURE = 300.0 * u.kelvin
-
-_MOBILITIES = {"free_draining": FreeDraining, "rpy": RPY, "rpy_wall": RPYWall,
-               "lubricated_rpy": LubricatedRPY, "lubricated_rpy_wall": LubricatedRPYWall}
 
 
 @dataclass
@@ -62,7 +58,7 @@ class SceneSetup:
 
 
 def _mobility(kind, platform, wall_z=0.0):
-    cls = _MOBILITIES[kind]
+    cls = hydro.get_model(kind).cls
     radius = 0.5 * DIAMETER
     if cls.has_wall:
         return cls(radius, VISCOSITY, wall_z=wall_z, platform=platform)
@@ -173,7 +169,7 @@ def aggregation(mobility="rpy_wall", platform=None, n_spheres=36, seed=7,
     12 D above the wall in a 4 D × 4 D patch; gravity −ẑ, a soft repulsive
     wall (k_B T over 0.3 D, so that δt = 0.01 s stays stable), WCA contact repulsion (σ = D, ε = k_B T); two beads of
     different clusters closer than ``contact_factor`` · D bond rigidly
-    (:class:`openmm_hshake.aggregation.AggregationReporter`).  Euler,
+    (:class:`openmm_hshake.openmm.aggregation.AggregationReporter`).  Euler,
     δt = 0.01 s.
     """
     rng = np.random.default_rng(seed)

@@ -69,7 +69,7 @@ def run_member(scene, parameters, steps=None, platform="cpu"):
     Parameters
     ----------
     scene : str
-        Name in :data:`openmm_hshake.scenes.SCENES`.
+        Name in :data:`openmm_hshake.studies.scenes.SCENES`.
     parameters : dict
         Scene keyword arguments plus any of :data:`RUN_PARAMETERS`
         (``timestep`` in seconds).

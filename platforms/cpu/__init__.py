@@ -1,6 +1,6 @@
 """The ``cpu`` platform: numba-compiled kernels, parallel over cores.
 
-Implements the kernel protocol of :mod:`openmm_hshake.platforms._kernel` with
+Implements the kernel protocol of :mod:`openmm_hshake.platforms.protocol` with
 the same results as the ``reference`` platform (to rounding), but
 
 * ``mobility_apply`` is matrix-free: memory is O(n · threads), so n = 10⁴

@@ -386,8 +386,8 @@ def hshake_dense_iterations(x, kinds, indices, targets, g, tol, g_far, constrain
                             max_iterations, weight, bound, total):
     """The whole HSHAKE iteration (stages I and II) in one compiled loop.
 
-    Optional kernel (see :mod:`openmm_hshake.platforms._kernel`): the same
-    iteration as the Python loop of :func:`openmm_hshake.hshake.solve` with a
+    Optional kernel (see :mod:`openmm_hshake.platforms.protocol`): the same
+    iteration as the Python loop of the ``hshake`` solver (:mod:`openmm_hshake.constraints.solvers.gauss_seidel`) with a
     dense stage II, ``x[constrained] += (g_far @ γ)``; ``g_far`` with zero
     rows means no stage II (SHAKE*).  ``x`` and ``total`` (the accumulated
     γ) are updated in place.

@@ -40,6 +40,7 @@ import numpy as np
 import openmm.unit as u
 
 from openmm_hshake import builders, dynamics, units
+from openmm_hshake.constraints import geometry
 from openmm_hshake.constraints import (AngleConstraint, ConstraintSet, DistanceConstraint,
                                        TorsionConstraint)
 from openmm_hshake.errors import ConvergenceError, HSHAKEError
@@ -411,7 +412,7 @@ def torsion_near_linear(bond_angle_deg, platform=None):
     d = c + bond * np.array([-math.cos(side), math.sin(side) * math.cos(tau),
                              math.sin(side) * math.sin(tau)])
     x = np.array([a, b, c, d])
-    beta = builders._dihedral(x, 0, 1, 2, 3)
+    beta = geometry.dihedral(x, 0, 1, 2, 3)
     cs = ConstraintSet([DistanceConstraint(0, 1, bond), DistanceConstraint(1, 2, bond),
                         DistanceConstraint(2, 3, bond), TorsionConstraint(0, 1, 2, 3, beta)])
     f = _random_unit_forces(np.random.default_rng(1), 4)

@@ -14,6 +14,7 @@ import pytest
 
 import stress_cases as sc
 from openmm_hshake import builders, dynamics
+from openmm_hshake.constraints import geometry
 from openmm_hshake.constraints import (AngleConstraint, ConstraintSet, DistanceConstraint,
                                        TorsionConstraint)
 from openmm_hshake.errors import ConstraintGeometryError, ConvergenceError
@@ -51,7 +52,7 @@ def test_near_straight_angle_keeps_its_value():
     for _ in range(30):
         x, _ = dynamics.step(x, problem.forces, problem.mobility, problem.constraints,
                              sc.stokes_dt(0.1 * sideways_limit(179.9)), tolerance=1e-10)
-        phi = builders._bond_angle(x, 0, 1, 2)
+        phi = geometry.bond_angle(x, 0, 1, 2)
         assert math.degrees(phi) == pytest.approx(179.9, abs=1e-7)
 
 
@@ -106,7 +107,7 @@ def test_integrator_keeps_last_good_state_when_an_angle_fails():
     integrator.setStepSize(small)
     integrator.step(2)
     x = sc.context_state(context)[0]
-    assert math.degrees(builders._bond_angle(x, 0, 1, 2)) == pytest.approx(179.9, abs=1e-3)
+    assert math.degrees(geometry.bond_angle(x, 0, 1, 2)) == pytest.approx(179.9, abs=1e-3)
 
 
 def test_motion_that_straightens_a_torsion_bond_angle_fails_at_the_same_time():

@@ -11,7 +11,7 @@ import openmm.unit as u
 import pytest
 
 from helpers import random_rotation
-from openmm_hshake import builders
+from openmm_hshake import units
 from openmm_hshake.builders import (
     Particle,
     Scene,
@@ -242,7 +242,7 @@ def test_random_chain_is_self_avoiding_and_reproducible():
 
 
 def test_chain_lennard_jones_exclusions_and_energy():
-    eps = builders.units.thermal_energy(300 * u.kelvin).value_in_unit(u.kilojoule_per_mole)
+    eps = units.thermal_energy(300 * u.kelvin).value_in_unit(u.kilojoule_per_mole)
     p = chain(3, D_UM, 1.4 * D_UM, lennard_jones=dict(sigma=D_UM, epsilon=300 * u.kelvin))
     assert p.lennard_jones["epsilon"] == pytest.approx(eps)
     scene = Scene(p.bead_radius)

@@ -67,6 +67,7 @@ from typing import Callable
 import numpy as np
 
 from ...errors import ConvergenceError, NonFinitePositionError
+from ...registry import Registry
 from ...results import ConstraintSolveResult, SolveStatus
 from ..model import constraint_kernels
 from . import base, gauss_seidel, global_newton, particle_newton
@@ -168,54 +169,36 @@ class Solver:
 
 
 #: name -> Solver, in code order.
-REGISTRY = {}
+REGISTRY = Registry("solver")
 #: The registered names in code order (the ``choices`` of the CLI).
 SOLVERS = ()
 
 
 def register_solver(spec):
     """Add a :class:`Solver`; its name and code must both be new.  Returns ``spec``."""
-    if spec.name in REGISTRY:
-        raise ValueError(f"a solver named {spec.name!r} is registered already")
-    taken = {s.code: s.name for s in REGISTRY.values()}
-    if spec.code in taken:
-        raise ValueError(f"solver code {spec.code} belongs to {taken[spec.code]!r}: "
-                         "serialisation codes are never reused")
+    global SOLVERS
     if spec.run is None and spec.corrects_positions:
         raise ValueError(f"solver {spec.name!r} corrects positions but has no run function")
-    global SOLVERS
-    REGISTRY[spec.name] = spec
-    ordered = sorted(REGISTRY.values(), key=lambda s: s.code)
-    REGISTRY.clear()
-    REGISTRY.update((s.name, s) for s in ordered)
-    SOLVERS = tuple(REGISTRY)
+    REGISTRY.register(spec)
+    SOLVERS = REGISTRY.names
     return spec
 
 
 def unregister_solver(name):
     """Remove a solver (for tests that register their own)."""
     global SOLVERS
-    del REGISTRY[name]
-    SOLVERS = tuple(REGISTRY)
+    REGISTRY.unregister(name)
+    SOLVERS = REGISTRY.names
 
 
 def get_solver(solver):
     """The :class:`Solver` named ``solver`` (or ``solver`` itself if it is one)."""
-    if isinstance(solver, Solver):
-        return solver
-    try:
-        return REGISTRY[solver]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown solver {solver!r}; choose one of {SOLVERS}") from None
+    return solver if isinstance(solver, Solver) else REGISTRY.lookup(solver)
 
 
 def solver_by_code(code):
     """The :class:`Solver` with serialisation code ``code``."""
-    for spec in REGISTRY.values():
-        if spec.code == int(code):
-            return spec
-    raise ValueError(f"no solver has code {code!r} (known: "
-                     f"{ {s.code: s.name for s in REGISTRY.values()} })")
+    return REGISTRY.by_code(code)
 
 
 # The codes are those of release 0.1.0 (positions in its SOLVERS tuple); never renumber.

@@ -28,7 +28,7 @@ Modules: :mod:`.data` (every published number of the paper used here),
 :mod:`.friction` (:func:`friction_table`), :mod:`.pairs`
 (:func:`sedimenting_pair_study`), :mod:`.tilted_wall` (:func:`tilted_wall`) and
 :mod:`.chain` (:func:`chain32_study`).  The studies are named ``*_study`` where
-a scene of :mod:`openmm_hshake.scenes` has the same name.
+a scene of :mod:`openmm_hshake.studies.scenes` has the same name.
 
 ``quick=True`` runs a shorter version of the same claims (each well under a
 minute).  Every table carries its settings: mobility, scheme, time step,
@@ -40,7 +40,7 @@ Lengths are reported in units of the paper (D = 1 µm bead diameter, or the
 major semi-axis a of the particle), times in seconds, angles in degrees.
 Internally positions are nm and times ps (OpenMM MD units), and forces
 come from each scene's OpenMM System on the ``Reference`` platform
-(:func:`openmm_hshake.accuracy.openmm_force_function`).
+(:func:`openmm_hshake.studies.accuracy.openmm_force_function`).
 
 The paper's values are the OCR reading of its text (``shared/seed``), kept
 once in :mod:`.data` (``benchmarks/`` and ``tests/`` import them from there).

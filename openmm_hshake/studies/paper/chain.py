@@ -1,7 +1,7 @@
 """HSHAKE against SHAKE* for a 32-sphere chain (Kutteh 2004, Sec. IV C, Figs. 9-10).
 
 ``openmm-hshake reproduce chain32`` runs :func:`chain32_study` (the scene
-alone is :func:`openmm_hshake.scenes.chain32`): K(t), the end-to-end
+alone is :func:`openmm_hshake.studies.scenes.chain32`): K(t), the end-to-end
 distances and the snapshots of Fig. 10.
 """
 
@@ -72,7 +72,7 @@ def chain32_study(quick=False, output=None, progress=None, n_steps=None, record_
             seed=CHAIN32_SEED):
     """Reproduce Sec. IV C (Figs. 9 and 10): K(t) and the end-to-end distances.
 
-    The scene :func:`openmm_hshake.scenes.chain32` (RPY, 31 distance
+    The scene :func:`openmm_hshake.studies.scenes.chain32` (RPY, 31 distance
     constraints at 1.4 D, Lennard-Jones σ = D, ε = k_B T, F_s along +x),
     integrated from the same random configuration with HSHAKE and with
     SHAKE*: Euler, δt = 0.01 s, χ = 1e-6, 4300 steps (quick: 500).

@@ -38,7 +38,7 @@ def friction_row(n_beads, height_nm, mobility, n_steps=4, dt_s=1e-4, tolerance=1
 
     A straight chain of ``n_beads`` spheres at spacing 1.1 D along x, centre
     line at ``height_nm``, F_s x̂ on every sphere
-    (:func:`openmm_hshake.scenes.friction_chain`).  Two short runs of
+    (:func:`openmm_hshake.studies.scenes.friction_chain`).  Two short runs of
     ``n_steps`` steps (HSHAKE and SHAKE*); U from central differences at the
     first interior frame, C = N F_s / (3πηD U_x) (Eq. 63).
 

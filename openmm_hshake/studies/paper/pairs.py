@@ -4,7 +4,7 @@ Figs. 2-4 and Table II: trajectories, periods, the critical separation R_c by
 bisection, the bounded case above a wall and the paper's own setting.
 ``openmm-hshake reproduce pair-rsd`` / ``pair-rsq`` run
 :func:`sedimenting_pair_study` (the scene alone is
-:func:`openmm_hshake.scenes.sedimenting_pair`).
+:func:`openmm_hshake.studies.scenes.sedimenting_pair`).
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ def pair_trajectory(particle="rsd", separation=3.0, dt_s=0.5, t_end=None, scheme
     mobility : {"rpy", "rpy_wall", "lubricated_rpy", "lubricated_rpy_wall"}
         ``"rpy_wall"`` puts a wall at z = 0 below the pair; ``"lubricated_rpy"``
         adds the exact two-sphere hydrodynamics of the bonded beads
-        (:class:`~openmm_hshake.mobility.LubricatedRPY`).
+        (:class:`~openmm_hshake.hydro.LubricatedRPY`).
     height_a : float
         Initial height of the centres of mass, in a (the bounded case: 2000).
     stop_q : float, optional

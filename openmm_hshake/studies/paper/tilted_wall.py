@@ -261,7 +261,7 @@ def drift_angle(particle="rsd", q_deg=None, mobility=None):
 def _exact_dimer_drift():
     """Largest drift angle of the RSD with the exact two-sphere hydrodynamics.
 
-    From :class:`~openmm_hshake.mobility.LubricatedRPY`, which is exact for an
+    From :class:`~openmm_hshake.hydro.LubricatedRPY`, which is exact for an
     isolated pair (the bond at s' = 2.002 is inside its pair cut-off).  Returns (r, θ_max) with r = μ∥/μ⊥ the ratio of the axial to
     the transverse mobility of the dimer, θ_max = atan((r − 1)/(2√r)).
     """
