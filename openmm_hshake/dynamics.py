@@ -85,39 +85,29 @@ class Scheme:
 _RK4 = dict(stages=((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), weights=(1.0, 2.0, 2.0, 1.0),
             denominator=6.0, label="RK4", order=4)
 
-#: name -> Scheme, in code order.
-SCHEME_REGISTRY = Registry("scheme")
-#: The registered names in code order.
-SCHEMES = ()
-
-
-def register_scheme(scheme):
-    """Add a :class:`Scheme`; its name and code must both be new.  Returns it."""
-    global SCHEMES
+def _check_scheme(scheme):
     if len(scheme.stages) != len(scheme.weights) or scheme.stages[:1] != ((),) or any(
             len(a) != i for i, a in enumerate(scheme.stages)):
         raise ValueError(f"scheme {scheme.name!r}: stages must be (), (a10,), (a20, a21), … "
                          "with one weight per stage")
-    SCHEME_REGISTRY.register(scheme)
-    SCHEMES = SCHEME_REGISTRY.names
-    return scheme
 
 
-def unregister_scheme(name):
-    """Remove a scheme (for tests that register their own)."""
-    global SCHEMES
-    SCHEME_REGISTRY.unregister(name)
-    SCHEMES = SCHEME_REGISTRY.names
+#: name -> Scheme, in code order.
+SCHEME_REGISTRY = Registry("scheme", Scheme, check=_check_scheme)
+#: ``register_scheme(scheme)``: add a :class:`Scheme` (new name, never-used code).
+register_scheme = SCHEME_REGISTRY.register
+#: ``unregister_scheme(name)``: remove one (for tests that register their own).
+unregister_scheme = SCHEME_REGISTRY.unregister
+#: ``get_scheme(name)``: the :class:`Scheme` of that name (a Scheme passes through).
+get_scheme = SCHEME_REGISTRY.lookup
+#: ``scheme_by_code(code)``: the :class:`Scheme` stored as ``code``.
+scheme_by_code = SCHEME_REGISTRY.by_code
 
 
-def get_scheme(scheme):
-    """The :class:`Scheme` named ``scheme`` (or ``scheme`` itself if it is one)."""
-    return scheme if isinstance(scheme, Scheme) else SCHEME_REGISTRY.lookup(scheme)
-
-
-def scheme_by_code(code):
-    """The :class:`Scheme` with serialisation code ``code``."""
-    return SCHEME_REGISTRY.by_code(code)
+def __getattr__(name):
+    if name == "SCHEMES":  # the registered names in code order
+        return SCHEME_REGISTRY.names
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # The codes of release 0.1.0; never renumber.

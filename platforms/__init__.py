@@ -55,9 +55,7 @@ class PlatformEntry:
 
 
 #: name -> PlatformEntry, in code order; code 0 means "none chosen".
-PLATFORMS = Registry("platform", reserved=(0,))
-#: The names, fastest first.
-PLATFORM_ORDER = ()
+PLATFORMS = Registry("platform", PlatformEntry, reserved=(0,))
 
 _loaded = {}
 _failures = {}
@@ -65,10 +63,17 @@ _failures = {}
 
 def register_platform(name, code, module, speed_rank):
     """Register a platform package; its name and code must both be new."""
-    global PLATFORM_ORDER
-    entry = PLATFORMS.register(PlatformEntry(name, int(code), module, int(speed_rank)))
-    PLATFORM_ORDER = tuple(sorted(PLATFORMS, key=lambda k: PLATFORMS[k].speed_rank))
-    return entry
+    return PLATFORMS.register(PlatformEntry(name, int(code), module, int(speed_rank)))
+
+
+def __getattr__(name):
+    if name == "PLATFORM_ORDER":  # the names, fastest first
+        return _order()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _order():
+    return tuple(sorted(PLATFORMS, key=lambda k: PLATFORMS[k].speed_rank))
 
 
 # The codes of release 0.1.0; never renumber.
@@ -103,7 +108,7 @@ def get_platform(name=None):
         If the platform is unknown or fails to load; the message says why.
     """
     if name is None:
-        for candidate in PLATFORM_ORDER:
+        for candidate in _order():
             module = _load(candidate)
             if module is not None:
                 return module
@@ -133,11 +138,11 @@ def platform_from_code(code):
 
 def available_platforms():
     """Names of the platforms that load on this machine, fastest first."""
-    return [name for name in PLATFORM_ORDER if _load(name) is not None]
+    return [name for name in _order() if _load(name) is not None]
 
 
 def platform_load_failures():
     """Dict mapping platform name to the reason it failed to load."""
-    for name in PLATFORM_ORDER:
+    for name in _order():
         _load(name)
     return dict(_failures)

@@ -1,4 +1,4 @@
-"""Hydrodynamic mobility operators: forces (and torques) to velocities.
+"""The far-field mobility models, evaluated by the platform kernels.
 
 Three models share one small interface (``matrix``, ``apply``,
 ``pair_blocks``):
@@ -10,14 +10,7 @@ Three models share one small interface (``matrix``, ``apply``,
   plane wall, damped so that beads overlapping the wall keep the matrix
   positive definite.
 
-Units
------
-The constructor takes ``openmm.unit`` quantities (radius as a length,
-viscosity compatible with Pa·s) and converts them to OpenMM MD units: the
-Stokes mobility is then 1/(6πηa·N_A) in (nm/ps)/(kJ/mol/nm), because OpenMM
-energies are molar.  Positions and forces given as plain arrays are taken in
-the same consistent units as the plain-float parameters (MD units when the
-parameters were Quantities).
+Units and the shared verbs are those of :class:`~openmm_hshake.hydro.base.MobilityModel`.
 
 Warnings
 --------

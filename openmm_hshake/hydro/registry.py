@@ -49,7 +49,7 @@ def register_model(cls, code):
         raise TypeError(f"{cls!r} is not a MobilityModel subclass")
     if not isinstance(cls.model, str) or not cls.model:
         raise ValueError(f"{cls.__name__}.model must be a non-empty name")
-    MODELS.register(ModelEntry(cls.model, int(code), cls))
+    MODELS.register(ModelEntry(cls.model, code, cls))
     return cls
 
 

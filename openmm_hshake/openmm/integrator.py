@@ -144,7 +144,9 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"timestep must be positive and finite, got {timestep!r}")
         if not isinstance(mobility, hydro.MobilityModel):
-            raise TypeError(f"mobility must be a MobilityModel, got {type(mobility).__name__}")
+            raise TypeError(f"mobility must be a MobilityModel instance (one of the registered "
+                            f"models {list(hydro.MODELS)}, e.g. RPY(radius, viscosity)), got "
+                            f"{type(mobility).__name__}")
         model_code = hydro.get_model(mobility.model).code
         scheme_code = dynamics.get_scheme(scheme).code
         solver_code = solvers.get_solver(solver).code

@@ -79,3 +79,41 @@ def test_runtime_constraints_come_back_from_the_state():
     context.setState(openmm.XmlSerializer.deserialize((folder / "state.xml").read_text()))
     integrator.step(1)
     assert len(integrator.runtime_constraints) == 2
+
+
+# The codes of release 0.1.0, as its integrator wrote them: models from its
+# _MODEL_CODES table, schemes and solvers by position in its SCHEMES and
+# SOLVERS tuples, platforms from its _PLATFORM_CODES table.
+RELEASE_0_1_0_CODES = {
+    "model": {"free_draining": 0, "rpy": 1, "rpy_wall": 2, "lubricated_rpy": 3,
+              "lubricated_rpy_wall": 4},
+    "scheme": {"euler": 0, "rk4": 1, "rk4_projected": 2},
+    "solver": {"hshake": 0, "shake_star": 1, "coupled": 2, "newton": 3, "direct": 4,
+               "direct_correction": 5, "particle_newton": 6},
+    "platform": {"reference": 1, "cpu": 2},
+}
+
+
+def test_registries_keep_the_codes_of_release_0_1_0():
+    from openmm_hshake import dynamics, hydro, platforms
+    from openmm_hshake.constraints import solvers
+
+    registries = {"model": hydro.MODELS, "scheme": dynamics.SCHEME_REGISTRY,
+                  "solver": solvers.REGISTRY, "platform": platforms.PLATFORMS}
+    for kind, codes in RELEASE_0_1_0_CODES.items():
+        for name, code in codes.items():
+            assert registries[kind][name].code == code, (kind, name)
+            assert registries[kind].by_code(code).name == name, (kind, code)
+    assert platforms.platform_code(None) == 0 and platforms.platform_from_code(0) is None
+
+
+def test_solve_status_compares_equal_to_the_integers_of_release_0_1_0():
+    from openmm_hshake import SolveStatus
+
+    # 0.1.0's ConstraintSolveResult documented: 0 converged, 1 iteration limit,
+    # 2 singular, 3 non-finite, 4 nothing to solve, 5 diverged, 6 drifted
+    names = ["CONVERGED", "NOT_CONVERGED", "SINGULAR", "NON_FINITE", "NOTHING_TO_SOLVE",
+             "DIVERGED", "DRIFTED"]
+    assert [SolveStatus[n] for n in names] == list(range(7))
+    assert {s for s in SolveStatus if s.success} == {0, 4}
+    assert isinstance(SolveStatus.DIVERGED, int) and SolveStatus(5) is SolveStatus.DIVERGED

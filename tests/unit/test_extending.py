@@ -10,8 +10,10 @@
   without stage II), registered under an unused code: ``solve()`` with it
   satisfies the constraints, and the integrator serialises and restores its
   code.
+* A predictor scheme, Heun's method (recipe c): second order on a problem with
+  an exact solution, and serialised by its code.
 
-Both are unregistered when the module's fixture tears down, so the other
+All three are unregistered when the module's fixture tears down, so the other
 tests see the normal registries.
 """
 
@@ -20,7 +22,7 @@ import openmm as mm
 import openmm.unit as u
 import pytest
 
-from openmm_hshake import HSHAKEIntegrator, restore_integrator
+from openmm_hshake import HSHAKEIntegrator, dynamics, restore_integrator
 from openmm_hshake.constraints import ConstraintSet, DistanceConstraint
 from openmm_hshake.constraints.solvers import (REGISTRY, Solver, SolveOutcome, register_solver,
                                                solve, unregister_solver)
@@ -34,6 +36,7 @@ from test_model_conformance import (check_apply_matches_matrix, check_matrix_spd
 
 MODEL_CODE = 9001   # unused by the library: test-only
 SOLVER_CODE = 9001
+SCHEME_CODE = 9001
 
 
 # --------------------------------------------------------------------------
@@ -114,6 +117,14 @@ def plain_gauss_seidel(problem):
     return SolveOutcome(x, total, problem.max_iterations, 0, SolveStatus.NOT_CONVERGED)
 
 
+# --------------------------------------------------------------------------
+# recipe (c): a new predictor scheme
+
+HEUN = dynamics.Scheme("test_heun", SCHEME_CODE, stages=((), (1.0,)), weights=(1.0, 1.0),
+                       denominator=2.0, label="Heun", order=2,
+                       summary="test only: Heun's method (explicit trapezoid)")
+
+
 @pytest.fixture(scope="module", autouse=True)
 def registered():
     assert MODEL_CODE not in {e.code for e in MODELS.values()}
@@ -122,9 +133,11 @@ def registered():
     spec = register_solver(Solver("test_plain_gauss_seidel", SOLVER_CODE, plain_gauss_seidel,
                                   "test only: plain Gauss–Seidel, no stage II",
                                   hydrodynamic_coupling=False))
+    heun = dynamics.register_scheme(HEUN)
     yield spec
     unregister_model(ScaledDrag.model)
     unregister_solver(spec.name)
+    dynamics.unregister_scheme(heun.name)
     assert ScaledDrag.model not in MODELS
     assert spec.name not in REGISTRY
 
@@ -268,3 +281,49 @@ def test_unregistered_code_is_refused_on_restore():
     plain.setGlobalVariableByName("hshake_solver", SOLVER_CODE + 1)
     with pytest.raises(ValueError, match="no solver has code"):
         restore_integrator(plain)
+
+
+# --------------------------------------------------------------------------
+# recipe (c), checked: the order of Heun's method, and its code
+
+
+def test_heun_scheme_is_second_order_on_an_exact_decay():
+    """dx/dt = −kμ x (free draining, a harmonic tether): x(t) = x0 exp(−kμt), exactly."""
+    mobility = ScaledDrag(A, ETA, scale=1.0)
+    rate = 0.3
+    k = rate / mobility.stokes_mobility
+    x0 = np.array([[1.0, -2.0, 0.5]])
+    t_end = 2.0
+
+    def error(n):
+        x = x0.copy()
+        for _ in range(n):
+            x, _ = dynamics.step(x, lambda y: -k * y, mobility, ConstraintSet([], 1),
+                                 t_end / n, scheme="test_heun")
+        return np.abs(x - x0 * np.exp(-rate * t_end)).max()
+
+    errors = [error(n) for n in (10, 20, 40)]
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    np.testing.assert_allclose(orders, 2.0, atol=0.05)
+
+
+def test_heun_scheme_is_serialised_by_its_code():
+    integrator = HSHAKEIntegrator(0.01 * u.picosecond, RPY(A, ETA), scheme="test_heun")
+    plain = mm.XmlSerializer.deserialize(mm.XmlSerializer.serialize(integrator))
+    assert plain.getGlobalVariableByName("hshake_scheme") == SCHEME_CODE
+    assert restore_integrator(plain).scheme == "test_heun"
+
+
+def test_a_removed_code_is_not_reused():
+    """After unregistering, the code stays taken: an old file cannot restore something else."""
+    from openmm_hshake.constraints import solvers
+
+    temporary = register_solver(Solver("test_temporary", 9002, plain_gauss_seidel, "test only"))
+    unregister_solver(temporary.name)
+    with pytest.raises(ValueError, match="never reused"):
+        register_solver(Solver("test_other", 9002, plain_gauss_seidel, "test only"))
+    register_solver(temporary)  # the same name may come back under its own code
+    unregister_solver(temporary.name)
+    assert "test_temporary" not in solvers.SOLVERS
+    with pytest.raises(TypeError, match="Solver entries"):
+        register_solver(("test_tuple", 9003, None))

@@ -168,37 +168,27 @@ class Solver:
     dense_limit: Callable[[], int] = _stage_two_limit
 
 
-#: name -> Solver, in code order.
-REGISTRY = Registry("solver")
-#: The registered names in code order (the ``choices`` of the CLI).
-SOLVERS = ()
-
-
-def register_solver(spec):
-    """Add a :class:`Solver`; its name and code must both be new.  Returns ``spec``."""
-    global SOLVERS
+def _check_solver(spec):
     if spec.run is None and spec.corrects_positions:
         raise ValueError(f"solver {spec.name!r} corrects positions but has no run function")
-    REGISTRY.register(spec)
-    SOLVERS = REGISTRY.names
-    return spec
 
 
-def unregister_solver(name):
-    """Remove a solver (for tests that register their own)."""
-    global SOLVERS
-    REGISTRY.unregister(name)
-    SOLVERS = REGISTRY.names
+#: name -> Solver, in code order.
+REGISTRY = Registry("solver", Solver, check=_check_solver)
+#: ``register_solver(spec)``: add a :class:`Solver` (new name, never-used code); returns it.
+register_solver = REGISTRY.register
+#: ``unregister_solver(name)``: remove one (for tests that register their own).
+unregister_solver = REGISTRY.unregister
+#: ``get_solver(name)``: the :class:`Solver` of that name (a Solver passes through).
+get_solver = REGISTRY.lookup
+#: ``solver_by_code(code)``: the :class:`Solver` stored as ``code``.
+solver_by_code = REGISTRY.by_code
 
 
-def get_solver(solver):
-    """The :class:`Solver` named ``solver`` (or ``solver`` itself if it is one)."""
-    return solver if isinstance(solver, Solver) else REGISTRY.lookup(solver)
-
-
-def solver_by_code(code):
-    """The :class:`Solver` with serialisation code ``code``."""
-    return REGISTRY.by_code(code)
+def __getattr__(name):
+    if name == "SOLVERS":  # the registered names in code order (the CLI's choices)
+        return REGISTRY.names
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # The codes are those of release 0.1.0 (positions in its SOLVERS tuple); never renumber.
