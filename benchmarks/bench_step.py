@@ -18,7 +18,7 @@ import openmm.unit as u
 
 from common import Benchmark, machine_info, make_parser
 
-from openmm_hshake import HSHAKEIntegrator, builders, scenes
+from openmm_hshake import HSHAKEIntegrator, RPYWall, builders, scenes
 from openmm_hshake.constraints import CARRIER_FORCE_GROUP
 
 
@@ -34,7 +34,7 @@ def quadrimer_suspension(n_particles=100, seed=0):
         scene.add(rsq, center=(cx, cy, 2.5 * d), orientation=q)
     scene.add_gravity(scenes.SEDIMENTATION_FORCE)
     scene.add_wall_repulsion(0.0, 10.0 * scenes.TEMPERATURE, 0.05 * scenes.DIAMETER)
-    mobility = scenes.RPYWall(0.5 * scenes.DIAMETER, scenes.VISCOSITY)
+    mobility = RPYWall(0.5 * scenes.DIAMETER, scenes.VISCOSITY)
     return scene, mobility, 0.01 * u.second
 
 

@@ -134,3 +134,15 @@ def test_the_graph_is_read():
     # the rules above mean something only if the imports were found
     assert "openmm_hshake.hydro.base" in GRAPH["openmm_hshake.hydro.farfield"]
     assert "openmm_hshake.platforms.protocol" in GRAPH["openmm_hshake.platforms.cpu.constraints"]
+
+
+def test_kernels_never_see_units():
+    """Platforms work on bare float64 arrays: they import neither OpenMM nor the unit layer."""
+    for module, path in MODULES.items():
+        if not module.startswith("openmm_hshake.platforms."):
+            continue
+        tree = ast.parse(path.read_text())
+        names = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+        names |= {n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+        assert not {n for n in names if n == "openmm" or n.startswith("openmm.")}, module
+        assert "openmm_hshake.units" not in GRAPH[module], module

@@ -22,15 +22,18 @@ __all__ = ["run"]
 
 
 def run(problem):
-    """Stages I and II iterated to convergence (Eqs. 26, 29, 30, 49): a :class:`SolveOutcome`.
+    """Stages I and II iterated to convergence (Eqs. 26, 29, 30, 49): a :class:`SolveOutcome`."""
+    return _iterate(problem.x, problem.corr, problem.tol, problem.max_iterations,
+                    problem.kernels, problem.coupled, problem.guard)
+
+
+def _iterate(x, corr, tol, max_iterations, kernels, stage_two, guard):
+    """The iteration of :func:`run`.
 
     Stage II is the dense ``corr.g_far @ γ`` when ``corr.dense`` (no mobility
     product; the whole iteration then runs in the platform's compiled loop
     where it has one), else one matrix-free mobility product per iteration.
     """
-    x, corr, tol, kernels, guard = problem.x, problem.corr, problem.tol, problem.kernels, \
-        problem.guard
-    max_iterations, stage_two = problem.max_iterations, problem.coupled
     cs = corr.constraints
     l = len(cs)
     total = np.zeros(l)

@@ -71,9 +71,12 @@ class _ParticleBlocks:
 
 def run(problem):
     """Stage I per particle (Newton), stage II between particles: a :class:`SolveOutcome`."""
-    x, corr, tol, guard, solver = problem.x, problem.corr, problem.tol, problem.guard, \
-        problem.solver
-    max_iterations, stage_two = problem.max_iterations, problem.coupled
+    return _iterate(problem.x, problem.corr, problem.tol, problem.max_iterations,
+                    problem.coupled, problem.solver, problem.guard)
+
+
+def _iterate(x, corr, tol, max_iterations, stage_two, solver, guard):
+    """The iteration of :func:`run`."""
     cs = corr.constraints
     l = len(cs)
     total = np.zeros(l)
