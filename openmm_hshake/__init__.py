@@ -28,7 +28,16 @@ from .hydro import RPY, FreeDraining, LubricatedRPY, LubricatedRPYWall, RPYWall
 from .openmm import HSHAKEIntegrator, HSHAKEReporter, restore_integrator
 from .results import ConstraintSolveResult, SolveStatus, StepReport
 from .studies import scenes
-from . import hshake, mobility  # noqa: E402  (0.1.0's module names, thin re-exports)
+from . import _legacy
+
+_legacy.install()
+
+
+def __getattr__(name):
+    # openmm_hshake.mobility and the other module names of release 0.1.0
+    if name in _legacy.MOVED:
+        return _legacy.target(name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __version__ = "0.1.0"
 
@@ -38,7 +47,7 @@ __all__ = [
     "DistanceConstraint", "AngleConstraint", "TorsionConstraint", "ConstraintSet",
     "add_angle_constraint", "add_torsion_constraint",
     "ConstraintSolveResult", "SolveStatus", "StepReport",
-    "analysis", "builders", "constraints", "dynamics", "errors", "hshake", "hydro", "mobility",
-    "results", "scenes", "units", "__version__",
+    "analysis", "builders", "constraints", "dynamics", "errors", "hydro", "results", "scenes",
+    "units", "__version__",
 ]
 __all__ += errors.__all__

@@ -121,8 +121,8 @@ def center_of_mass(traj, indices=None, masses=None):
     ndarray, shape (n_frames, 3)
         In nm (one row for one configuration).
 
-    This is the package's only centre of mass (``builders.center_of_mass`` is
-    this function).
+    This is the package's only centre of mass (``builders.center_of_mass``
+    returns its row for one configuration).
     """
     x = positions_array(traj)
     idx = _indices(indices, x.shape[1])

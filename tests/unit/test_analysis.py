@@ -56,11 +56,13 @@ def test_center_of_mass_and_end_to_end():
 
 
 def test_center_of_mass_is_one_function():
-    """builders.center_of_mass is analysis's: one frame, Quantity positions and masses."""
+    """builders.center_of_mass is analysis's row: one frame, Quantity positions and masses."""
     from openmm_hshake import builders
 
-    assert builders.center_of_mass is analysis.center_of_mass
     x = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [2.0, 4.0, 0.0]])
+    # 0.1.0's builders signature (positions, masses) -> (3,)
+    np.testing.assert_allclose(builders.center_of_mass(x, [2, 1, 1]), [1.0, 1.0, 0.0])
+    np.testing.assert_allclose(builders.center_of_mass(x * u.angstrom), [0.4 / 3, 0.4 / 3, 0.0])
     np.testing.assert_allclose(analysis.center_of_mass(x * u.angstrom), [[0.4 / 3, 0.4 / 3, 0.0]])
     np.testing.assert_allclose(analysis.center_of_mass(x, masses=[2, 1, 1] * u.amu),
                                [[1.0, 1.0, 0.0]])
@@ -251,3 +253,16 @@ def test_load_dcd_from_dcd_reporter_times(tmp_path):
     garbage.write_bytes(b"\x00" * 100)
     with pytest.raises(ValueError, match="CORD"):
         analysis.read_dcd_header(garbage)
+
+
+def test_old_builders_pair_name_warns_and_delegates():
+    from openmm_hshake import builders
+
+    rsd = builders.rigid_dimer(1000.0)
+    with pytest.warns(DeprecationWarning, match="pair_placements"):
+        old = builders.sedimenting_pair(rsd, 3000.0)
+    new = builders.pair_placements(rsd, 3000.0)
+    assert len(old) == len(new) == 2
+    for a, b in zip(old, new):
+        assert a.keys() == b.keys()
+        np.testing.assert_array_equal(np.asarray(a["center"]), np.asarray(b["center"]))

@@ -117,3 +117,44 @@ def test_solve_status_compares_equal_to_the_integers_of_release_0_1_0():
     assert [SolveStatus[n] for n in names] == list(range(7))
     assert {s for s in SolveStatus if s.success} == {0, 4}
     assert isinstance(SolveStatus.DIVERGED, int) and SolveStatus(5) is SolveStatus.DIVERGED
+
+
+# Every module of release 0.1.0 and the names of its __all__ (read from its
+# source at commit a70a58a): all still importable under the old path.
+RELEASE_0_1_0_API = json.loads((DATA / "api.json").read_text())
+
+
+@pytest.mark.parametrize("module", sorted(RELEASE_0_1_0_API))
+def test_the_public_names_of_release_0_1_0_import(module):
+    import importlib
+
+    mod = importlib.import_module(module)
+    missing = [name for name in RELEASE_0_1_0_API[module] if not hasattr(mod, name)]
+    assert not missing, f"{module} lost {missing}"
+
+
+def test_an_object_pickled_under_a_0_1_0_module_path_loads():
+    import pickle
+
+    from openmm_hshake import RPYWall
+
+    # protocol 0 is text: the class path can be written as 0.1.0 wrote it
+    data = pickle.dumps(RPYWall(500.0, 6e2, wall_z=-3.0), protocol=0)
+    data = data.replace(b"openmm_hshake.hydro.farfield", b"openmm_hshake.mobility")
+    assert b"openmm_hshake.mobility\nRPYWall" in data
+    model = pickle.loads(data)
+    assert type(model) is RPYWall and model.wall_z.value_in_unit(u.nanometer) == -3.0
+
+
+def test_a_0_1_0_path_is_the_module_itself_and_keeps_its_spec():
+    import importlib
+    import importlib.resources
+
+    import openmm_hshake.hydro as hydro
+    import openmm_hshake.mobility as old
+
+    assert old is hydro and importlib.import_module("openmm_hshake.mobility") is hydro
+    assert hydro.__spec__.name == "openmm_hshake.hydro"
+    table = importlib.resources.files("openmm_hshake.hydro") / "data" / \
+        "two_sphere_resistance" / "equal_spheres.txt"
+    assert table.is_file()

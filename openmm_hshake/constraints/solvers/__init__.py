@@ -185,6 +185,11 @@ get_solver = REGISTRY.lookup
 solver_by_code = REGISTRY.by_code
 
 
+def constrained_particle_groups(constraints):
+    """Release 0.1.0's name of :attr:`ConstraintSet.particle_groups`."""
+    return constraints.particle_groups
+
+
 def __getattr__(name):
     if name == "SOLVERS":  # the registered names in code order (the CLI's choices)
         return REGISTRY.names

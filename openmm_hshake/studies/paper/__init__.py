@@ -57,6 +57,7 @@ import time
 from dataclasses import dataclass
 
 from .chain import CHAIN32_SEED, chain32_study
+from ... import _legacy
 from .common import MOBILITIES, Reproduction, Table, linear_fit
 from .data import PAPER_PAIRS, PAPER_TABLE_IV, PAPER_TABLE_V, PAPER_TILTED_WALL
 from .friction import friction_row, friction_table
@@ -68,6 +69,11 @@ __all__ = ["Table", "Reproduction", "REPRODUCTIONS", "reproduce", "friction_tabl
            "PAPER_TABLE_V", "PAPER_PAIRS", "PAPER_TILTED_WALL", "friction_row", "pair_trajectory",
            "classify_pair", "critical_separation", "tilted_wall_run", "drift_angle",
            "linear_fit", "MOBILITIES", "CHAIN32_SEED"]
+
+# release 0.1.0's names of the studies (the scenes keep these names)
+sedimenting_pair = _legacy.renamed("openmm_hshake.reproduce.sedimenting_pair",
+                                   sedimenting_pair_study)
+chain32 = _legacy.renamed("openmm_hshake.reproduce.chain32", chain32_study)
 
 
 # ==========================================================================
