@@ -224,9 +224,9 @@ def predict(x0, force_fn, mobility, dt, scheme="euler", constraints=None, projec
             if a_ij:
                 x_stage = x_stage + (a_ij * dt) * k
         ks.append(velocity(x_stage, where=f"{spec.label} stage {i}"))
-    total = spec.weights[0] * ks[0] if spec.weights[0] != 1.0 else ks[0]
+    total = spec.weights[0] * ks[0]  # (b = 1 multiplies exactly)
     for b, k in zip(spec.weights[1:], ks[1:]):
-        total = total + (b * k if b != 1.0 else k)
+        total = total + b * k
     x_pred = x0 + (dt / spec.denominator) * total  # Eq. (9) for Euler
     return x_pred, counts["forces"], counts["products"]
 

@@ -254,9 +254,9 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
     ------
     ConvergenceError
         If the constraints are not satisfied after ``max_iterations``
-        (``result.status`` :attr:`SolveStatus.NOT_CONVERGED`, 1), or as soon as the iteration diverges
-        (:attr:`SolveStatus.DIVERGED`, 5, see :data:`~.base.DIVERGENCE_FACTOR`); its ``result``
-        holds the diagnostics.  ``x_pred`` is left untouched.
+        (``result.status`` :attr:`SolveStatus.NOT_CONVERGED`, 1), or as soon as the
+        iteration diverges (:attr:`SolveStatus.DIVERGED`, 5, see
+        :data:`~.base.DIVERGENCE_FACTOR`); its ``result`` holds the diagnostics.  ``x_pred`` is left untouched.
     ConstraintGeometryError
         If the geometry is singular.
     NonFinitePositionError
@@ -282,7 +282,7 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
             worst_particles=particles, multipliers=np.zeros(l))
         return x, result
     tol = float(tolerance) * cs.scales
-    # the sweep tests convergence with the same kernels that _worst reports with
+    # the sweep tests convergence with the same kernels that worst_residual reports with
     kernels = constraint_kernels(platform) if platform is not None else cs.kernels
     # the far field couples the corrections unless the model has no hydrodynamic
     # interactions or the solver drops them (SHAKE*)
@@ -307,11 +307,13 @@ def solve(x_pred, x0, constraints, mobility, dt, solver="hshake", tolerance=1e-6
                 f"{bad[:10].tolist()} to non-finite positions", bad)
     residual, worst, particles = worst_residual(cs, x)
     if status == SolveStatus.CONVERGED and not residual <= tolerance:
-        status = SolveStatus.NOT_CONVERGED  # success is judged by the residual reported, never by the sweep alone
+        # success is judged by the residual reported, never by the sweep alone
+        status = SolveStatus.NOT_CONVERGED
     result = ConstraintSolveResult.make(
         status, solver=solver, nit=nit, residual=residual, worst_constraint=worst,
-        worst_particles=particles, n_mobility_products=products, n_block_evaluations=1 + out.extra_blocks,
-        krylov_iterations=out.krylov, multipliers=gamma)
+        worst_particles=particles, n_mobility_products=products,
+        n_block_evaluations=1 + out.extra_blocks, krylov_iterations=out.krylov,
+        multipliers=gamma)
     if status != SolveStatus.CONVERGED:
         raise ConvergenceError(
             f"{solver} did not converge in {nit} iterations: constraint {worst} on particles "

@@ -267,8 +267,8 @@ class DivergenceGuard:
         particles = tuple(int(p) for p in cs.indices[k] if p >= 0)
         residual = float(rel[k])
         result = ConstraintSolveResult.make(
-            SolveStatus.DIVERGED, solver=self.solver, nit=nit, residual=residual, worst_constraint=k,
-            worst_particles=particles, n_mobility_products=products,
+            SolveStatus.DIVERGED, solver=self.solver, nit=nit, residual=residual,
+            worst_constraint=k, worst_particles=particles, n_mobility_products=products,
             krylov_iterations=krylov, multipliers=np.array(gamma, dtype=float, copy=True))
         grown = "became non-finite" if not np.isfinite(residual) else f"grew to {residual:.3e}"
         raise ConvergenceError(

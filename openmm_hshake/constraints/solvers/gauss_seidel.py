@@ -45,7 +45,8 @@ def _iterate(x, corr, tol, max_iterations, kernels, stage_two, guard):
         nit, status, k = compiled(x, cs.kinds, cs.indices, cs.targets, corr.g_local, tol,
                                   g_far, constrained, max_iterations, guard.weight,
                                   guard.bound, total)
-        if status == SolveStatus.SINGULAR:  # singular in the sweep, or a run-away iteration overflowed there
+        # singular in the sweep, or a run-away iteration overflowed there
+        if status == SolveStatus.SINGULAR:
             guard.check(x, nit, total, 0)
             raise_singular(cs, k, x)
         if status == SolveStatus.DIVERGED:
