@@ -23,17 +23,16 @@ the drift.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
 
-import dataclasses
-
 from . import units
 from .constraints import solvers
-from .registry import Registry
 from .errors import (ConstraintGeometryError, ConvergenceError, NonFiniteForceError,
                      WallPenetrationError)
+from .registry import Registry
 from .results import StepReport
 
 __all__ = ["Scheme", "SCHEME_REGISTRY", "SCHEMES", "register_scheme", "get_scheme",
@@ -84,6 +83,7 @@ class Scheme:
 
 _RK4 = dict(stages=((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), weights=(1.0, 2.0, 2.0, 1.0),
             denominator=6.0, label="RK4", order=4)
+
 
 def _check_scheme(scheme):
     if len(scheme.stages) != len(scheme.weights) or scheme.stages[:1] != ((),) or any(

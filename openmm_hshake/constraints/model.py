@@ -45,7 +45,7 @@ import numpy as np
 from .. import units
 from ..errors import ConstraintGeometryError, NonFinitePositionError
 from ..platforms import get_platform
-from ..platforms import protocol as _ref
+from ..platforms import protocol
 from .geometry import wrap_angle
 from .layout import DenseLayout, particle_groups
 
@@ -63,9 +63,9 @@ __all__ = [
     "wrap_angle",
 ]
 
-DISTANCE = _ref.DISTANCE
-ANGLE = _ref.ANGLE
-TORSION = _ref.TORSION
+DISTANCE = protocol.DISTANCE
+ANGLE = protocol.ANGLE
+TORSION = protocol.TORSION
 KIND_NAMES = ("distance", "angle", "torsion")
 
 # relative tolerance on target values when comparing or checking consistency
@@ -74,11 +74,11 @@ _TARGET_RTOL = 1e-9
 _RANK_RTOL = 1e-8
 
 _SINGULAR_REASONS = {
-    _ref.COINCIDENT: "two of its beads coincide (a bond of zero length)",
-    _ref.COLLINEAR_ANGLE: "its three beads are collinear (angle at 0 or 180 degrees)",
-    _ref.COLLINEAR_TORSION_B: "its bond angle at the second bead is at 0 or 180 degrees",
-    _ref.COLLINEAR_TORSION_C: "its bond angle at the third bead is at 0 or 180 degrees",
-    _ref.NONFINITE: "a bead position is NaN or infinite",
+    protocol.COINCIDENT: "two of its beads coincide (a bond of zero length)",
+    protocol.COLLINEAR_ANGLE: "its three beads are collinear (angle at 0 or 180 degrees)",
+    protocol.COLLINEAR_TORSION_B: "its bond angle at the second bead is at 0 or 180 degrees",
+    protocol.COLLINEAR_TORSION_C: "its bond angle at the third bead is at 0 or 180 degrees",
+    protocol.NONFINITE: "a bead position is NaN or infinite",
 }
 
 
@@ -242,7 +242,7 @@ class AngleConstraint(Constraint):
             not math.isfinite(alpha)
             or alpha <= 0.0
             or alpha >= math.pi
-            or math.sin(alpha) < _ref.SINGULAR_SIN
+            or math.sin(alpha) < protocol.SINGULAR_SIN
         ):
             raise ConstraintGeometryError(
                 f"angle constraint {a}-{b}-{c} needs a target strictly between 0 and "
@@ -594,9 +594,9 @@ class ConstraintSet(Sequence):
         k = int(bad[0])
         c = self._constraints[k]
         more = f" ({bad.size - 1} more constraints are singular too)" if bad.size > 1 else ""
-        if codes[k] == _ref.NONFINITE:
+        if codes[k] == protocol.NONFINITE:
             raise NonFinitePositionError(
-                f"{self.describe(k)}: {_SINGULAR_REASONS[_ref.NONFINITE]}{more}", c.particles
+                f"{self.describe(k)}: {_SINGULAR_REASONS[protocol.NONFINITE]}{more}", c.particles
             )
         raise ConstraintGeometryError(
             f"{self.describe(k)} is singular at these positions: "
@@ -644,10 +644,10 @@ class ConstraintSet(Sequence):
         """
         x = self._positions(x)
         codes = self._codes(x)
-        defined = ((self.kinds == DISTANCE) & (codes == _ref.COINCIDENT)) | (
-            codes == _ref.COLLINEAR_ANGLE
+        defined = ((self.kinds == DISTANCE) & (codes == protocol.COINCIDENT)) | (
+            codes == protocol.COLLINEAR_ANGLE
         )
-        self._raise_singular(np.where(defined, _ref.REGULAR, codes), list(_SINGULAR_REASONS))
+        self._raise_singular(np.where(defined, protocol.REGULAR, codes), list(_SINGULAR_REASONS))
         return self.kernels.constraint_values(x, self.kinds, self.indices, self.targets)
 
     def residuals(self, x):
@@ -945,7 +945,7 @@ class ConstraintSet(Sequence):
                 continue  # a tree of distances: full rank at regular geometry
             kinds, indices, targets = self.kinds[ks], self.indices[ks], self.targets[ks]
             codes = self.kernels.constraint_singularities(x, kinds, indices, targets)
-            if np.any(codes != _ref.REGULAR):
+            if np.any(codes != protocol.REGULAR):
                 continue  # only for a random configuration (x given: checked before)
             grad = self.kernels.constraint_gradients(x, kinds, indices, targets)
             grad /= np.sqrt(np.einsum("ksc,ksc->k", grad, grad))[:, None, None]

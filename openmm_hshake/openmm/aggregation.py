@@ -32,8 +32,8 @@ import numpy as np
 import openmm.unit as u
 
 from .. import units
-from ..constraints.geometry import bond_angle, dihedral
 from ..constraints import AngleConstraint, DistanceConstraint, TorsionConstraint
+from ..constraints.geometry import bond_angle, dihedral
 
 __all__ = ["find_contacts", "joint_constraints", "Clusters", "AggregationReporter",
            "MIN_SINE"]

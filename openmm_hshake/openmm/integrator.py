@@ -22,9 +22,9 @@ import openmm.unit as u
 from .. import constraints as constraints_module
 from .. import dynamics, hydro, platforms, units
 from ..constraints import solvers
-from . import carriers
 from ..errors import EnergyIncreaseError, UnsupportedForceError
 from ..results import RunningStatistics
+from . import carriers
 
 __all__ = ["HSHAKEIntegrator", "restore_integrator"]
 
