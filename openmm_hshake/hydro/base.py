@@ -260,7 +260,8 @@ class WallModel:
         The one place its message is written.  ``x_shifted``: positions with
         the wall at z = 0; ``idx``: the beads :meth:`beads_off_limits` found;
         ``step``: the positions are a step's result (the message then says
-        what to change), not the model's input.
+        what to change), not the model's input.  Lengths are in the model's
+        units: nm (MD units) for a model built from Quantities.
         """
         x = x_shifted
         k = int(idx[np.argmin(x[idx, 2])])
@@ -277,12 +278,13 @@ class WallModel:
                 idx, z)
         if contact is None:
             return WallPenetrationError(
-                f"bead {k} lies {-z:.6g} below the wall plane z = {self._wall_z:g}" + more,
+                f"bead {k} lies {-z:.6g} nm below the wall plane z = {self._wall_z:g} nm"
+                + more,
                 idx, z)
         return WallPenetrationError(
-            f"bead {k} touches or crosses the wall: its centre is {z:.6g} above "
-            f"the wall plane z = {self._wall_z:g}, not more than one radius "
-            f"({contact:g}); sphere–wall lubrication diverges at contact" + more,
+            f"bead {k} touches or crosses the wall: its centre is {z:.6g} nm above "
+            f"the wall plane z = {self._wall_z:g} nm, not more than one radius "
+            f"({contact:g} nm); sphere–wall lubrication diverges at contact" + more,
             idx, z - contact)
 
     def beads_off_limits(self, heights):
