@@ -6,9 +6,10 @@
     (CSV), a JSON summary and a PNG plot into ``OUTPUT/SCENE/``.
 ``openmm-hshake error-vs-time SCENE``
     Error against run time: every scheme × solver × time step × tolerance of
-    a grid against a converged reference run; prints a table and the
-    observed orders, writes CSV, JSON and a PNG (Pareto front marked) into
-    ``OUTPUT/`` (:func:`openmm_hshake.studies.accuracy.error_vs_time`).
+    a grid, and the adaptive integrator (embedded pairs × error tolerances),
+    against a converged reference run; prints a table, the observed orders
+    and the adaptive runs' slopes, writes CSV, JSON and a PNG (Pareto front
+    marked) into ``OUTPUT/`` (:func:`openmm_hshake.studies.accuracy.error_vs_time`).
 ``openmm-hshake reproduce NAME [--output DIR] [--json] [--quick]``
     Regenerate a result of the paper (``table-iv``, ``table-v``,
     ``pair-rsd``, ``pair-rsq``, ``tilted-wall-rsd``, ``tilted-wall-rsq``,
@@ -230,8 +231,10 @@ def run(args):
     print(json.dumps(summary, indent=2) if args.json else
           f"{setup.name}: {n_steps} steps of {dt} in {wall:.1f} s "
           f"({1e3 * wall / n_steps:.2f} ms/step), mean {stats['mean_iterations']:.1f} "
-          f"{args.solver} iterations/step, max residual {stats['max_residual']:.2e}; "
-          f"output in {out}/")
+          f"{args.solver} iterations/step, max residual {stats['max_residual']:.2e}"
+          + (f", {stats['halved_steps']} steps needed sub-steps (up to "
+             f"{2 ** stats['max_halvings']})" if stats["halved_steps"] else "")
+          + f"; output in {out}/")
     return 0
 
 
@@ -259,7 +262,9 @@ def error_vs_time(args):
         t_end=args.t_end, sample_times=args.sample_times, reference=reference,
         tolerance_timesteps=args.tolerance_timesteps, repeats=args.repeats,
         max_iterations=args.max_iterations, time_limit=args.time_limit,
-        openmm_platform=args.openmm_platform, scene_kwargs=kwargs, progress=say)
+        openmm_platform=args.openmm_platform, scene_kwargs=kwargs, progress=say,
+        error_tolerances=[] if args.no_adaptive else args.error_tolerances,
+        adaptive_schemes=args.adaptive_schemes, max_timestep=args.max_timestep)
     total = time.perf_counter() - start
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
@@ -279,8 +284,13 @@ def error_vs_time(args):
           f"{ref.error_estimate[-1]:.1e} D); observable: {study.observable_name} = "
           f"{ref.observable[-1]:.8g}")
     print(study.table())
-    print("\nobserved orders (slope of log RMS error against log dt, resolved points):")
+    print("\nobserved orders of the fixed-step runs (slope of log RMS error against log dt, "
+          "resolved points):")
     print(study.orders_table())
+    if study.adaptive_rows:
+        print("\nadaptive runs: slope of log RMS error against log error tolerance (resolved "
+              "points; accepted steps in brackets):")
+        print(study.tolerance_slopes_table())
     print("\nfiles: " + ", ".join(str(f) for f in files))
     return 0
 
@@ -368,7 +378,22 @@ def main(argv=None):
     p = sub.add_parser("error-vs-time", help="error against run time over a grid of "
                        "schemes, solvers, time steps and tolerances")
     p.add_argument("scene", choices=sorted(scenes.SCENES) + sorted(accuracy.PROBLEMS))
-    p.add_argument("--schemes", nargs="+", choices=dynamics.SCHEMES, default=list(dynamics.SCHEMES))
+    p.add_argument("--schemes", nargs="+", choices=dynamics.SCHEMES,
+                   default=list(accuracy.FIXED_SCHEMES),
+                   help="fixed-step schemes (default: %(default)s)")
+    adaptive = [n for n in dynamics.SCHEMES if dynamics.get_scheme(n).adaptive]
+    p.add_argument("--adaptive-schemes", nargs="+", choices=adaptive,
+                   default=list(accuracy.ADAPTIVE_SCHEMES),
+                   help="embedded pairs run with adaptive steps, as VariableHSHAKEIntegrator "
+                   "(default: %(default)s)")
+    p.add_argument("--error-tolerances", nargs="+", type=float,
+                   default=list(accuracy.ERROR_TOLERANCES),
+                   help="error tolerances of the adaptive runs, in bead radii: the largest "
+                   "local error estimate of one step (default: %(default)s)")
+    p.add_argument("--no-adaptive", action="store_true", help="no adaptive runs")
+    p.add_argument("--max-timestep", type=float,
+                   help="upper bound on an adaptive step, in seconds (dimensionless for "
+                   "rpy-chain5); default none")
     p.add_argument("--solvers", nargs="+", choices=hshake.SOLVERS, default=["hshake"])
     p.add_argument("--timesteps", nargs="+", type=float,
                    help="time steps in seconds (dimensionless for rpy-chain5); default the "

@@ -19,7 +19,15 @@ __all__ = [
     "UnsupportedForceError",
     "PlatformNotAvailableError",
     "ConvergenceError",
+    "InstabilityError",
     "EnergyIncreaseError",
+    "DisplacementLimitError",
+    "RadiusMismatchError",
+    "ConstraintViolationError",
+    "TimestepWarning",
+    "WallOverlapWarning",
+    "UnitsWarning",
+    "OverlapWarning",
 ]
 
 
@@ -124,7 +132,26 @@ class ConvergenceError(HSHAKEError, RuntimeError):
         self.particle_indices = () if result is None else tuple(result.worst_particles)
 
 
-class EnergyIncreaseError(HSHAKEError, ArithmeticError):
+class InstabilityError(HSHAKEError, ArithmeticError):
+    """A step was explicitly unstable, and sub-steps down to the limit did not help.
+
+    The integrator checks every step (:class:`openmm_hshake.dynamics.StabilityCheck`)
+    and integrates a failing one as 2, 4, … sub-steps; this error is raised
+    only when the smallest allowed sub-step fails too.  The Context is left
+    at the state before the step.
+
+    Attributes
+    ----------
+    step : int or None
+        The Context's step count before the offending step.
+    """
+
+    def __init__(self, message, step=None):
+        super().__init__(message)
+        self.step = step
+
+
+class EnergyIncreaseError(InstabilityError):
     """A step raised the potential energy: the time step is unstable for these forces.
 
     In overdamped dynamics with conservative forces the exact motion, with or
@@ -142,7 +169,81 @@ class EnergyIncreaseError(HSHAKEError, ArithmeticError):
     """
 
     def __init__(self, message, energy_before=None, energy_after=None, step=None):
-        super().__init__(message)
+        super().__init__(message, step)
         self.energy_before = energy_before
         self.energy_after = energy_after
-        self.step = step
+
+
+class DisplacementLimitError(InstabilityError):
+    """A step moved a bead further than the stability check allows.
+
+    Attributes
+    ----------
+    particle_indices : tuple of int
+        The beads that moved too far.
+    displacement : float
+        The largest displacement, nm.
+    limit : float
+        The allowed displacement of that bead, nm.
+    """
+
+    def __init__(self, message, particle_indices=(), displacement=None, limit=None, step=None):
+        super().__init__(message, step)
+        self.particle_indices = tuple(int(p) for p in particle_indices)
+        self.displacement = displacement
+        self.limit = limit
+
+
+class RadiusMismatchError(HSHAKEError, ValueError):
+    """The mobility's bead radius differs from the radius the System's beads were built with.
+
+    Attributes
+    ----------
+    mobility_radius, system_radius : float
+        The two radii, nm.
+    """
+
+    def __init__(self, message, mobility_radius=None, system_radius=None):
+        super().__init__(message)
+        self.mobility_radius = mobility_radius
+        self.system_radius = system_radius
+
+
+class ConstraintViolationError(ConstraintGeometryError):
+    """Positions violate a constraint by far more than the tolerance.
+
+    Raised before a step when positions set on the Context are not on the
+    constraint manifold (``integrator.apply_constraints()`` projects them
+    there on purpose).
+
+    Attributes
+    ----------
+    target, value : float
+        The constraint's target and its current value (nm for distances,
+        radians for angles and torsions).
+    residual : float
+        The relative violation, as the tolerance measures it.
+    """
+
+    def __init__(self, message, constraint_index=None, particle_indices=(), target=None,
+                 value=None, residual=None):
+        super().__init__(message, constraint_index, particle_indices)
+        self.target = target
+        self.value = value
+        self.residual = residual
+
+
+class TimestepWarning(HSHAKEWarning):
+    """The time step exceeds the estimated stable step, or a step needed sub-steps."""
+
+
+class WallOverlapWarning(HSHAKEWarning):
+    """A bead centre is closer to the wall than its radius: the bead is inside the wall."""
+
+
+class UnitsWarning(HSHAKEWarning):
+    """The numbers suggest a unit mistake (bare floats are MD units: nm, ps, kJ/mol)."""
+
+
+class OverlapWarning(HSHAKEWarning):
+    """Two beads overlap (centre distance below the bead diameter)."""

@@ -12,7 +12,8 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-__all__ = ["SolveStatus", "ConstraintSolveResult", "StepReport", "RunningStatistics"]
+__all__ = ["SolveStatus", "ConstraintSolveResult", "StepReport", "RunningStatistics",
+           "StableStepEstimate"]
 
 
 class SolveStatus(enum.IntEnum):
@@ -147,7 +148,30 @@ class StepReport(_Printable):
         1, or the number of sub-steps when automatic step halving split the
         step (:func:`openmm_hshake.dynamics.advance`).
     halvings : int
-        How many times the step was halved (0: never).
+        How many times the step was halved (0: never): the smallest
+        sub-step is δt/2^halvings.
+    timestep : float
+        The time the step advanced, ps (the sum over its sub-steps).
+    energy : float
+        Potential energy of the integration force groups at the end, kJ/mol
+        (NaN when the energy check is off).
+    max_displacement : float
+        Largest displacement of a bead in the step's last sub-step, nm.
+    error_estimate : float
+        Largest local error estimate of an embedded pair over the beads, nm
+        (NaN for a scheme without one).
+    substep_reasons : tuple of str
+        The errors that made the step use sub-steps (or, for an adaptive
+        step, refuse tries): ``"EnergyIncreaseError"``,
+        ``"DisplacementLimitError"``, ``"ConvergenceError"``,
+        ``"WallPenetrationError"``, ``"ConstraintGeometryError"``,
+        ``"error_estimate"``.
+    rejections : int
+        Tries an adaptive step refused before the accepted one.
+    final_halvings : int
+        How many times the step's last sub-step was halved: the depth that
+        the end of the step needed (the integrator starts the next step
+        there).
     """
 
     scheme: str
@@ -158,6 +182,13 @@ class StepReport(_Printable):
     kernel_calls: dict = field(default_factory=dict)
     n_substeps: int = 1
     halvings: int = 0
+    timestep: float = float("nan")
+    energy: float = float("nan")
+    max_displacement: float = float("nan")
+    error_estimate: float = float("nan")
+    substep_reasons: tuple = ()
+    rejections: int = 0
+    final_halvings: int = 0
 
     def merged(self, earlier, wall_time):
         """This report combined with the one of an earlier sub-step."""
@@ -172,7 +203,13 @@ class StepReport(_Printable):
                        n_mobility_products=self.n_mobility_products + earlier.n_mobility_products,
                        wall_time=wall_time, kernel_calls=calls,
                        n_substeps=self.n_substeps + earlier.n_substeps,
-                       halvings=max(self.halvings, earlier.halvings) + 1)
+                       halvings=max(self.halvings, earlier.halvings) + 1,
+                       final_halvings=self.final_halvings + 1,
+                       timestep=self.timestep + earlier.timestep,
+                       max_displacement=max(self.max_displacement, earlier.max_displacement),
+                       error_estimate=max(self.error_estimate, earlier.error_estimate),
+                       substep_reasons=tuple(sorted(set(self.substep_reasons)
+                                                    | set(earlier.substep_reasons))))
 
     @property
     def nit(self):
@@ -198,6 +235,17 @@ class RunningStatistics:
         self.max_residual = 0.0
         self.total_wall_time = 0.0
         self.halved_steps = 0
+        self.total_substeps = 0
+        self.max_halvings = 0
+        self.rejections = 0
+        self.substep_reasons = {}
+        self.total_time_ps = 0.0
+        self.min_timestep_ps = float("inf")
+        self.max_timestep_ps = 0.0
+
+    def __setstate__(self, state):  # a pickle of release 0.1.0 lacks the newer counters
+        self.reset()
+        self.__dict__.update(state)
 
     def add(self, report):
         self.n_steps += 1
@@ -208,6 +256,16 @@ class RunningStatistics:
         self.max_residual = max(self.max_residual, report.solve.residual)
         self.total_wall_time += report.wall_time
         self.halved_steps += int(report.halvings > 0)
+        self.total_substeps += report.n_substeps
+        self.max_halvings = max(self.max_halvings, report.halvings)
+        self.rejections += report.rejections
+        for reason in report.substep_reasons:
+            self.substep_reasons[reason] = self.substep_reasons.get(reason, 0) + 1
+        dt = report.timestep
+        if dt == dt:  # not NaN
+            self.total_time_ps += dt
+            self.min_timestep_ps = min(self.min_timestep_ps, dt)
+            self.max_timestep_ps = max(self.max_timestep_ps, dt)
 
     @property
     def mean_iterations(self):
@@ -228,7 +286,48 @@ class RunningStatistics:
             "max_residual": self.max_residual,
             "total_wall_time": self.total_wall_time,
             "halved_steps": self.halved_steps,
+            "total_substeps": self.total_substeps,
+            "max_halvings": self.max_halvings,
+            "rejections": self.rejections,
+            "substep_reasons": dict(self.substep_reasons),
+            "total_time_ps": self.total_time_ps,
+            "min_timestep_ps": self.min_timestep_ps if self.n_steps else float("nan"),
+            "max_timestep_ps": self.max_timestep_ps if self.n_steps else float("nan"),
         }
 
     def __repr__(self):
         return f"RunningStatistics({self.as_dict()})"
+
+
+@dataclass(frozen=True, repr=False)
+class StableStepEstimate(_Printable):
+    """The largest stable explicit step at some positions (:func:`~openmm_hshake.dynamics.estimate_stable_timestep`).
+
+    Attributes
+    ----------
+    timestep : float
+        The estimate, ps (``inf`` when no force is stiff there).
+    stiffness : float
+        λ, the largest eigenvalue of μ·(−∂F/∂x) found, 1/ps.
+    scheme : str
+        The scheme the estimate is for.
+    stability_limit : float
+        The scheme's stability interval on the negative real axis (2 for Euler):
+        ``timestep = stability_limit / stiffness``.
+    nit : int
+        Power iterations (each two force evaluations and one mobility product).
+    converged : bool
+        Whether λ settled to 2 %.
+    """
+
+    timestep: float
+    stiffness: float
+    scheme: str
+    stability_limit: float
+    nit: int
+    converged: bool
+
+    @property
+    def seconds(self):
+        """:attr:`timestep` in seconds."""
+        return self.timestep * 1e-12

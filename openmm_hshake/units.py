@@ -40,6 +40,7 @@ __all__ = [
     "positions_to_md",
     "stokes_mobility",
     "thermal_energy",
+    "format_length",
 ]
 
 LENGTH = u.nanometer
@@ -138,3 +139,17 @@ def thermal_energy(temperature):
     else:
         t = float(temperature)
     return (u.MOLAR_GAS_CONSTANT_R * t * u.kelvin).in_units_of(ENERGY)
+
+
+def format_length(nm, digits=4):
+    """A length for a message, in nm and µm: ``format_length(523.4)`` -> '523.4 nm (0.5234 µm)'.
+
+    Parameters
+    ----------
+    nm : float or openmm.unit.Quantity
+        A length; bare floats are nm.
+    digits : int
+        Significant digits.
+    """
+    value = float(to_md(nm, LENGTH, "length"))
+    return f"{value:.{digits}g} nm ({value * 1e-3:.{digits}g} µm)"

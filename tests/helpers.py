@@ -19,3 +19,20 @@ def grand_blocks(m6, n, i, j):
     rt = slice(3 * n + 3 * i, 3 * n + 3 * i + 3)
     rs = slice(3 * n + 3 * j, 3 * n + 3 * j + 3)
     return {"UF": m6[t, s], "UT": m6[t, rs], "WF": m6[rt, s], "WT": m6[rt, rs]}
+
+
+def one_bead_context(expression, integrator, x0=(0.0, 0.0, 0.0), **parameters):
+    """A Reference Context of one bead in the external potential ``expression`` (kJ/mol)
+    with the given global parameters, at ``x0`` (nm), integrated by ``integrator``."""
+    import openmm as mm
+
+    system = mm.System()
+    system.addParticle(1.0)
+    force = mm.CustomExternalForce(expression)
+    for name, value in parameters.items():
+        force.addGlobalParameter(name, value)
+    force.addParticle(0, [])
+    system.addForce(force)
+    context = mm.Context(system, integrator, mm.Platform.getPlatformByName("Reference"))
+    context.setPositions([list(x0)])
+    return context

@@ -20,6 +20,7 @@ from ..constraints import (
 )
 from ..constraints.geometry import bond_angle, dihedral
 from ..errors import ConstraintGeometryError, OverlapError
+from ..units import format_length
 from .templates import _GOOD_SIN, _MIN_SIN, Particle, _common_properties, _length, _sin_between
 
 __all__ = ["rigid_cluster", "zmatrix_constraints"]
@@ -106,8 +107,9 @@ def zmatrix_constraints(positions):
     off = dist + np.diag(np.full(n, np.inf))
     if off.min() <= 1e-9 * scale:
         i, j = np.unravel_index(np.argmin(off), off.shape)
-        raise OverlapError(f"beads {i} and {j} coincide: a rigid cluster needs distinct beads",
-                           (i, j), float(off[i, j]))
+        raise OverlapError(
+            f"beads {i} and {j} coincide (their centres are {format_length(off[i, j])} "
+            "apart): a rigid cluster needs distinct beads", (i, j), float(off[i, j]))
     if n >= 3:
         sv = np.linalg.svd(x - x.mean(axis=0), compute_uv=False)
         if sv[1] <= _MIN_SIN * sv[0]:
@@ -162,7 +164,7 @@ def zmatrix_constraints(positions):
     return out
 
 
-def rigid_cluster(positions, diameter, name="CLU", validate=True):
+def rigid_cluster(positions, diameter, name="CLU", validate=True, allow_overlap=False):
     """Any rigid shape made of beads, held by a Z-matrix of constraints.
 
     Parameters
@@ -177,6 +179,10 @@ def rigid_cluster(positions, diameter, name="CLU", validate=True):
     validate : bool
         Run :meth:`ConstraintSet.validate` at the built geometry (rank test
         included).
+    allow_overlap : bool
+        Beads whose centres are closer than ``diameter`` overlap; that warns
+        with :class:`~openmm_hshake.errors.OverlapWarning` unless ``True``
+        (coinciding beads are an error either way).
 
     Returns
     -------
@@ -208,4 +214,5 @@ def rigid_cluster(positions, diameter, name="CLU", validate=True):
         "radius_of_gyration": math.sqrt(max(float(np.trace(gyr)), 0.0)) * units.LENGTH,
         "principal_axes": v[:, ::-1].T.copy(),
     })
-    return Particle(name, x, cons, 0.5 * dia, props, residue_name="CLU")
+    return Particle(name, x, cons, 0.5 * dia, props, residue_name="CLU",
+                    allow_overlap=allow_overlap)

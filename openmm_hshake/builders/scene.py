@@ -15,13 +15,17 @@ import math
 import numpy as np
 import openmm
 import openmm.app as app
+from scipy.spatial import cKDTree
 
 from .. import units
 from ..constraints import AngleConstraint, DistanceConstraint, TorsionConstraint
-from ..openmm.carriers import (add_angle_constraint, add_torsion_constraint,
-                               constraints_from_system)
-from .templates import (EXTERNAL_FORCE_GROUP, MASS, Particle, _energy, _length, _unit_vector,
-                        _vector)
+from ..errors import OverlapWarning
+from ..openmm.carriers import (_append_bead_radius, _bead_radius_carrier, add_angle_constraint,
+                               add_torsion_constraint, constraints_from_system)
+from ..units import format_length
+from .templates import (_KDTREE_MIN, EXTERNAL_FORCE_GROUP, MASS, Particle, _energy,
+                        _length, _overlap_cutoff, _overlaps_between, _overlaps_within,
+                        _unit_vector, _vector, _warn)
 
 __all__ = ["Scene"]
 
@@ -34,6 +38,8 @@ _LJ_NAME = "HSHAKELennardJones"
 _LJ_ENERGY = ("4*epsilon*((sigma/r)^12 - (sigma/r)^6); "
               "sigma = 0.5*(sigma1 + sigma2); epsilon = sqrt(epsilon1*epsilon2)")
 _PUSH_ENERGY = "-(fx*x + fy*y + fz*z)"
+# B exp(−s/λ) for s ≥ 0, continued linearly (force B/λ) below contact.
+_DOUBLE_LAYER_ENERGY = "select(step(s), b*exp(-s/lambda), b*(1 - s/lambda)); s = z - z0"
 _WALL_ENERGY = (
     "select(step(s - rho), 0, select(step(s - sc), ewall, ec + fc*(sc - s)));"
     "ewall = eps*((rho/s)^12 - 2*(rho/s)^6 + 1);"
@@ -69,8 +75,16 @@ class Scene:
     -----
     :attr:`system` is the live System: forces added to it later are part of
     the scene.  Every force the scene adds is in force group
-    :data:`EXTERNAL_FORCE_GROUP` (0); the angle and torsion carriers are in
-    :data:`openmm_hshake.constraints.CARRIER_FORCE_GROUP`.
+    :data:`EXTERNAL_FORCE_GROUP` (0); the angle, torsion and bead-radius
+    carriers are in :data:`openmm_hshake.constraints.CARRIER_FORCE_GROUP`.
+    The radius of every bead is recorded in the System
+    (:func:`openmm_hshake.openmm.carriers.record_bead_radius`).
+
+    Forces added with ``indices=None`` (:meth:`add_gravity`,
+    :meth:`add_wall_repulsion`, :meth:`add_constant_force`) act on every
+    bead of the scene, including beads added afterwards; the order of adding
+    forces and particles does not matter.  A Context made from :attr:`system`
+    does not see particles added after it was created: make a new one.
     """
 
     def __init__(self, bead_radius=None, bead_mass=1.0):
@@ -82,6 +96,11 @@ class Scene:
         self._particles = []
         self._lj_force = None
         self._lj_members = []
+        self._starts = []  # first global bead index of each particle
+        self._all_bead_forces = []  # (force, per-particle parameters) of indices=None forces
+        self._radius_force = None
+        self._tree = None  # cKDTree of the first _tree_n positions (large scenes)
+        self._tree_n = 0
 
     # -- properties -------------------------------------------------------
     @property
@@ -144,11 +163,14 @@ class Scene:
         raise KeyError(f"no particle named {name!r}")
 
     # -- building ---------------------------------------------------------
-    def add(self, particle, center=(0.0, 0.0, 0.0), orientation=None, name=None):
+    def add(self, particle, center=(0.0, 0.0, 0.0), orientation=None, name=None,
+            allow_overlap=False):
         """Place a copy of ``particle``; return its global bead indices.
 
         The local coordinates are rotated by ``orientation`` about the centre
         of mass, then translated so that the centre of mass is ``center``.
+        The new beads join every force added with ``indices=None``, and their
+        radius is recorded in :attr:`system`.
 
         Parameters
         ----------
@@ -163,10 +185,24 @@ class Scene:
         name : str, optional
             Unique name; default ``f"{particle.name}-{k}"`` with k the number
             of particles already in the scene.
+        allow_overlap : bool
+            ``False`` (default): warn with
+            :class:`~openmm_hshake.errors.OverlapWarning` when a new bead's
+            centre is closer than the bead diameter 2a (relative slack 1e-9:
+            touching beads are fine) to a bead already in the scene or to
+            another bead of the same particle (unless the template was built
+            with ``allow_overlap=True``).  ``True``: the overlap is intended,
+            no check.
 
         Returns
         -------
         ndarray of int64, shape (m,)
+
+        Warns
+        -----
+        OverlapWarning
+            Naming the closest overlapping pair (global bead indices and
+            particle names), its distance and the diameter.
         """
         if not isinstance(particle, Particle):
             raise TypeError(f"particle must be a Particle, got {type(particle).__name__}")
@@ -174,20 +210,26 @@ class Scene:
             self._radius = particle.bead_radius
         elif not math.isclose(particle.bead_radius, self._radius, rel_tol=1e-12):
             raise ValueError(
-                f"particle {particle.name!r} has bead radius {particle.bead_radius:g} nm, but "
-                f"the scene's beads have radius {self._radius:g} nm (the mobility models "
-                "support one radius)")
+                f"particle {particle.name!r} has bead radius "
+                f"{format_length(particle.bead_radius)}, but the scene's beads have "
+                f"radius {format_length(self._radius)} (the mobility models support one "
+                "radius); build the template with the scene's bead diameter")
         if name is None:
             name = f"{particle.name}-{len(self._particles)}"
         name = str(name)
         if any(n == name for n, _, _ in self._particles):
             raise ValueError(f"the scene already holds a particle named {name!r}")
         x = particle.placed_coordinates(center, orientation)
+        if not allow_overlap:
+            self._check_overlap(x, particle, name)
         offset = self.n_beads
         idx = np.arange(offset, offset + particle.n_beads, dtype=np.int64)
         system = self._system
         for _ in range(particle.n_beads):
             system.addParticle(self._mass)
+        if self._radius_force is None:
+            self._radius_force = _bead_radius_carrier(system)
+        _append_bead_radius(self._radius_force, idx, self._radius)
         top_chain = self._topology.addChain()
         residue = self._topology.addResidue(particle.residue_name, top_chain,
                                             id=str(len(self._particles) + 1))
@@ -205,8 +247,64 @@ class Scene:
                 raise TypeError(f"unknown constraint {c!r}")
         self._positions = np.vstack([self._positions, x])
         self._particles.append((name, idx, particle))
+        self._starts.append(offset)
         self._add_to_lennard_jones(particle, idx)
+        for force, params in self._all_bead_forces:
+            for i in idx:
+                force.addParticle(int(i), params)
         return idx.copy()
+
+    # -- overlap check ----------------------------------------------------
+    def _particle_name_of(self, bead):
+        k = int(np.searchsorted(self._starts, bead, side="right")) - 1
+        return self._particles[k][0]
+
+    def _existing_tree(self):
+        """(tree, n) with ``tree`` a cKDTree of the first n positions, or (None, 0).
+
+        Only for scenes of at least ``_KDTREE_MIN`` beads; the tree is rebuilt
+        when the beads it does not cover (checked pair by pair) exceed
+        ``max(_KDTREE_MIN, n / 4)``, so that rebuilds stay rare.
+        """
+        n = self.n_beads
+        if n < _KDTREE_MIN:
+            return None, 0
+        if self._tree is None or n - self._tree_n > max(_KDTREE_MIN, self._tree_n // 4):
+            self._tree = cKDTree(self._positions)
+            self._tree_n = n
+        return self._tree, self._tree_n
+
+    def _check_overlap(self, x, particle, name):
+        """Warn when the new beads ``x`` overlap each other or the scene's beads."""
+        cutoff = _overlap_cutoff(self._radius)
+        offset = self.n_beads
+        found = []  # (count, global i, global j, distance)
+        if not particle.allow_overlap:
+            count, i, j, d = _overlaps_within(x, cutoff)
+            if count:
+                found.append((count, offset + i, offset + j, d))
+        tree, n_tree = self._existing_tree()
+        if tree is not None:
+            count, i, j, d = _overlaps_between(x, self._positions[:n_tree], cutoff, tree=tree)
+            if count:
+                found.append((count, j, offset + i, d))
+        count, i, j, d = _overlaps_between(x, self._positions[n_tree:], cutoff)
+        if count:
+            found.append((count, n_tree + j, offset + i, d))
+        if not found:
+            return
+        total = sum(f[0] for f in found)
+        _, a, b, d = min(found, key=lambda f: f[3])
+        if a >= offset:
+            pair = f"beads {a} and {b} of particle {name!r} (being added)"
+        else:
+            pair = (f"bead {a} (particle {self._particle_name_of(a)!r}) and bead {b} "
+                    f"(particle {name!r}, being added)")
+        more = f" ({total} overlapping pairs in all)" if total > 1 else ""
+        _warn(f"{pair} overlap: their centres are {format_length(d)} apart, less than the "
+              f"bead diameter {format_length(2.0 * self._radius)}{more}. Move the particle, "
+              "or pass allow_overlap=True to Scene.add if the overlap is intended.",
+              OverlapWarning)
 
     def _add_to_lennard_jones(self, particle, idx):
         lj = particle.lennard_jones
@@ -234,9 +332,12 @@ class Scene:
                 force.addParticle([0.0, 0.0])
         else:
             if lj["cutoff"] != self._lj_cutoff:
+                def show(c):
+                    return "no cutoff" if c is None else format_length(c)
+
                 raise ValueError(
                     "all Lennard-Jones particles of a scene must share one cutoff; got "
-                    f"{lj['cutoff']!r} after {self._lj_cutoff!r}")
+                    f"{show(lj['cutoff'])} after {show(self._lj_cutoff)}")
             for _ in idx:
                 force.addParticle([lj["sigma"], lj["epsilon"]])
             for a, b in particle.bonded_pairs:
@@ -255,8 +356,27 @@ class Scene:
             return np.arange(self.n_beads, dtype=np.int64)
         idx = np.atleast_1d(np.asarray(indices, dtype=np.int64))
         if idx.size and (idx.min() < 0 or idx.max() >= self.n_beads):
-            raise IndexError(f"bead indices must lie in [0, {self.n_beads})")
+            if self.n_beads == 0:
+                raise IndexError(
+                    "the scene has no beads yet, so explicit bead indices refer to nothing; "
+                    "add the particles first, or pass indices=None for every bead (beads "
+                    "added later included)")
+            raise IndexError(f"bead indices must lie in [0, {self.n_beads}), got "
+                             f"{idx.min()} to {idx.max()}")
         return idx
+
+    def _add_external_force(self, force, idx, params, every_bead=None):
+        """Add ``force`` with a term per bead of ``idx`` (parameters ``params``).
+
+        ``every_bead``: the per-particle parameters of a force meant for every
+        bead of the scene; beads added later get a term with them.
+        """
+        for i, p in zip(idx, params, strict=True):
+            force.addParticle(int(i), list(p))
+        force.setForceGroup(EXTERNAL_FORCE_GROUP)
+        if every_bead is not None:
+            self._all_bead_forces.append((force, [float(v) for v in every_bead]))
+        return self._system.addForce(force)
 
     def add_constant_force(self, indices, force_vector, name="HSHAKEConstantForce"):
         """A constant force on each of the given beads.
@@ -267,10 +387,13 @@ class Scene:
         Parameters
         ----------
         indices : sequence of int or None
-            Beads (global indices); ``None`` means every bead in the scene now.
+            Beads (global indices), which must exist already.  ``None``: every
+            bead of the scene, including beads added later by :meth:`add`
+            (so the force may be added before the particles).
         force_vector : openmm.unit.Quantity or array_like, shape (3,) or (len(indices), 3)
             Force per bead; a Quantity may be per particle (N) or molar
-            (kJ/mol/nm); bare floats are kJ/mol/nm.
+            (kJ/mol/nm); bare floats are kJ/mol/nm.  With ``indices=None`` it
+            must be one 3-vector, the same for every bead.
         name : str
             Name of the force.
 
@@ -282,18 +405,24 @@ class Scene:
         idx = self._indices(indices)
         f = _vector(force_vector, units.FORCE, "force_vector", shape=None)
         if f.shape == (3,):
+            every = f if indices is None else None
             f = np.broadcast_to(f, (idx.size, 3))
+        elif indices is None:
+            raise ValueError(
+                "with indices=None the force acts on every bead, including beads added "
+                f"later, so force_vector must be one 3-vector; got shape {f.shape}. For a "
+                "different force on each bead pass indices=range(scene.n_beads)")
         elif f.shape != (idx.size, 3):
             raise ValueError(f"force_vector must have shape (3,) or ({idx.size}, 3), "
                              f"got {f.shape}")
+        else:
+            every = None
         force = openmm.CustomExternalForce(_PUSH_ENERGY)
         force.setName(name)
         for p in ("fx", "fy", "fz"):
             force.addPerParticleParameter(p)
-        for i, fi in zip(idx, f, strict=True):
-            force.addParticle(int(i), [float(v) for v in fi])
-        force.setForceGroup(EXTERNAL_FORCE_GROUP)
-        return self._system.addForce(force)
+        params = [[float(v) for v in fi] for fi in f]
+        return self._add_external_force(force, idx, params, every_bead=every)
 
     def add_gravity(self, force_per_bead, direction=(0.0, 0.0, -1.0), indices=None):
         """The same sedimentation force on every bead (Sec. IV: F_s = 5.1313e-15 N).
@@ -307,7 +436,8 @@ class Scene:
             Direction of gravity, normalised here; default −ẑ.  Use
             :func:`tilted_gravity_direction` for a tilted wall.
         indices : sequence of int or None
-            Beads; default every bead in the scene now.
+            Beads (global indices), which must exist already; default
+            ``None``: every bead of the scene, including beads added later.
 
         Returns
         -------
@@ -348,9 +478,11 @@ class Scene:
             ρ, the gap below which the wall acts; bare floats are nm.
         contact : openmm.unit.Quantity or float, optional
             Height above the wall of the centre at zero gap; default the bead
-            radius.
+            radius (which must be known: give the Scene a ``bead_radius`` or
+            add a particle first).
         indices : sequence of int or None
-            Beads; default every bead in the scene now.
+            Beads (global indices), which must exist already; default
+            ``None``: every bead of the scene, including beads added later.
         linear_below : float
             s_c/ρ, in (0, 1).
 
@@ -359,28 +491,88 @@ class Scene:
         int
             Index of the force (a :class:`openmm.CustomExternalForce`).
         """
-        z_wall = float(units.to_md(wall_z, units.LENGTH, "wall_z"))
         eps = _energy(strength, "strength")
         rho = _length(range, "range")
-        if contact is None:
-            if self._radius is None:
-                raise ValueError("contact defaults to the bead radius, which is unknown "
-                                 "before a particle is added; pass contact or bead_radius")
-            contact_md = self._radius
-        else:
-            contact_md = float(units.to_md(contact, units.LENGTH, "contact"))
         if not 0.0 < linear_below < 1.0:
             raise ValueError(f"linear_below must lie in (0, 1), got {linear_below!r}")
+        return self._wall_force("HSHAKEWallRepulsion", _WALL_ENERGY, wall_z, contact, indices,
+                                "add_wall_repulsion",
+                                rho=rho, eps=eps, sc=linear_below * rho)
+
+    def _wall_force(self, name, energy, wall_z, contact, indices, method, **parameters):
+        """A CustomExternalForce ``energy`` of the height above the contact plane z0 (the
+        wall plus ``contact``), with per-bead ``parameters``; returns its index."""
+        z0 = float(units.to_md(wall_z, units.LENGTH, "wall_z")) + self._contact(contact, method)
         idx = self._indices(indices)
-        force = openmm.CustomExternalForce(_WALL_ENERGY)
-        force.setName("HSHAKEWallRepulsion")
-        for p in ("z0", "rho", "eps", "sc"):
+        force = openmm.CustomExternalForce(energy)
+        force.setName(name)
+        for p in ("z0", *parameters):
             force.addPerParticleParameter(p)
-        params = [z_wall + contact_md, rho, eps, linear_below * rho]
-        for i in idx:
-            force.addParticle(int(i), params)
-        force.setForceGroup(EXTERNAL_FORCE_GROUP)
-        return self._system.addForce(force)
+        params = [z0, *parameters.values()]
+        return self._add_external_force(force, idx, [params] * idx.size,
+                                        every_bead=params if indices is None else None)
+
+    def _contact(self, contact, method):
+        """The centre height at zero gap, nm: ``contact``, or the bead radius."""
+        if contact is not None:
+            return float(units.to_md(contact, units.LENGTH, "contact"))
+        if self._radius is None:
+            raise ValueError(
+                f"{method}: contact defaults to the bead radius, which this scene does not "
+                "know yet (Scene() without bead_radius, and no particle added). Create the "
+                "scene as Scene(bead_radius=...), pass contact=... (e.g. the bead radius), or "
+                "add a particle first")
+        return self._radius
+
+    def add_double_layer_wall(self, wall_z, strength, debye_length, contact=None,
+                              indices=None):
+        """A screened electrostatic (double-layer) repulsion from the wall z = ``wall_z``.
+
+        The repulsion between a charged colloid and a like-charged glass wall
+        in an electrolyte, in the Derjaguin approximation: with s the
+        surface-to-wall gap (centre height above the wall minus ``contact``,
+        by default the bead radius) the energy of a bead is
+
+        * B exp(−s/λ_D) for s ≥ 0, λ_D the Debye length;
+        * continued linearly below contact, B(1 − s/λ_D), so that a bead
+          pushed through s = 0 feels the finite force B/λ_D upwards.
+
+        A bead of weight F comes to rest at the gap s* = λ_D ln(B/(λ_D F)),
+        where the stiffness of the wall equals F/λ_D whatever B is: the
+        stable Euler step there is about 2λ_D/v, v the bead's sedimentation
+        speed at that gap (:meth:`HSHAKEIntegrator.stable_timestep`).  This
+        is why it is the wall to use for sedimenting colloids: a
+        Lennard-Jones wall (:meth:`add_wall_repulsion`) of the same range
+        rests where its force switches on, with a stiffness of order ε/ρ²,
+        many times F/λ_D.
+
+        Parameters
+        ----------
+        wall_z : openmm.unit.Quantity or float
+            Height of the wall plane; bare floats are nm.
+        strength : openmm.unit.Quantity or float
+            B, an energy (bare floats kJ/mol) or a temperature Quantity
+            meaning k_B T.  For micron silica spheres at glass B is of order
+            10³ k_B T; the rest height depends on it only logarithmically.
+        debye_length : openmm.unit.Quantity or float
+            λ_D; bare floats are nm.  0.304 nm/√I for a monovalent salt of
+            ionic strength I in mol/L: 10 nm at 1 mM, 30 nm at 0.1 mM.
+        contact : openmm.unit.Quantity or float, optional
+            Height above the wall of the centre at zero gap; default the
+            bead radius.
+        indices : sequence of int or None
+            Beads (global indices); ``None`` means every bead of the scene,
+            including beads added later.
+
+        Returns
+        -------
+        int
+            Index of the force (a :class:`openmm.CustomExternalForce`).
+        """
+        b = _energy(strength, "strength")
+        debye = _length(debye_length, "debye_length")
+        return self._wall_force("HSHAKEDoubleLayerWall", _DOUBLE_LAYER_ENERGY, wall_z, contact,
+                                indices, "add_double_layer_wall", b=b, **{"lambda": debye})
 
     def __repr__(self):
         return (f"<Scene: {len(self._particles)} particles, {self.n_beads} beads, "

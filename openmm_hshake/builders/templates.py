@@ -45,10 +45,14 @@ from __future__ import annotations
 import functools
 import math
 import operator
+import os
+import sys
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import openmm.unit as u
+from scipy.spatial import cKDTree
 
 from .. import units
 from ..constraints import (
@@ -57,6 +61,8 @@ from ..constraints import (
     DistanceConstraint,
     TorsionConstraint,
 )
+from ..errors import OverlapWarning
+from ..units import format_length
 
 __all__ = ["Particle", "sphere", "rigid_dimer", "rigid_quadrimer", "chain",
            "orientation_from_axis_angle", "tilted_gravity_direction", "pair_placements",
@@ -75,6 +81,15 @@ MASS = u.dalton
 _MIN_SIN = 1e-3
 # sine above which a reference angle counts as well conditioned (30°-150°)
 _GOOD_SIN = 0.5
+# relative slack of the overlap test: centres closer than (1 - slack) · 2a overlap,
+# so that beads touching at 2a up to rounding do not count
+_OVERLAP_RTOL = 1e-9
+# from this many beads on, overlap searches use a k-d tree instead of all pairs
+_KDTREE_MIN = 5000
+# at most this many pair distances per numpy chunk of the all-pairs search
+_CHUNK_PAIRS = 1 << 18
+
+_PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__))) + os.sep
 
 
 # --------------------------------------------------------------------------
@@ -129,6 +144,94 @@ def _unit_vector(value, name):
     if norm == 0.0:
         raise ValueError(f"{name} must be a non-zero vector, got {value!r}")
     return v / norm
+
+
+def _warn(message, category):
+    """``warnings.warn`` attributed to the first caller outside this package."""
+    level = 1
+    frame = sys._getframe(0)
+    while frame is not None:
+        code = frame.f_code
+        internal = code.co_filename.startswith(_PACKAGE_DIR) or (
+            code.co_filename == "<string>" and code.co_name == "__init__")  # dataclass
+        if not internal:
+            break
+        frame = frame.f_back
+        level += 1
+    warnings.warn(message, category, stacklevel=level)
+
+
+# --------------------------------------------------------------------------
+# overlap searches: (count, i, j, distance) of the pairs closer than a cutoff
+
+
+_NO_OVERLAP = (0, -1, -1, math.inf)
+
+
+def _overlap_cutoff(radius):
+    """Centre distance below which two beads of radius ``radius`` overlap, nm."""
+    return 2.0 * radius * (1.0 - _OVERLAP_RTOL)
+
+
+def _overlaps_within(x, cutoff):
+    """Pairs i < j of the rows of ``x`` closer than ``cutoff``.
+
+    Returns
+    -------
+    tuple
+        (number of such pairs, i, j, distance) of the closest pair;
+        ``(0, -1, -1, inf)`` when there is none.
+    """
+    m = len(x)
+    if m < 2:
+        return _NO_OVERLAP
+    if m * m > 2 * _CHUNK_PAIRS:
+        pairs = cKDTree(x).query_pairs(np.nextafter(cutoff, 0.0), output_type="ndarray")
+        if not len(pairs):
+            return _NO_OVERLAP
+        d = np.linalg.norm(x[pairs[:, 0]] - x[pairs[:, 1]], axis=1)
+        k = int(np.argmin(d))
+        return len(pairs), int(pairs[k, 0]), int(pairs[k, 1]), float(d[k])
+    i, j = np.triu_indices(m, 1)
+    d = np.linalg.norm(x[i] - x[j], axis=1)
+    close = d < cutoff
+    if not close.any():
+        return _NO_OVERLAP
+    k = int(np.argmin(d))
+    return int(close.sum()), int(i[k]), int(j[k]), float(d[k])
+
+
+def _overlaps_between(x, y, cutoff, tree=None):
+    """Pairs (row i of ``x``, row j of ``y``) closer than ``cutoff``.
+
+    ``tree``, a :class:`scipy.spatial.cKDTree` of ``y``, is used when given;
+    otherwise the distances are computed in chunks of ``x``'s rows.  Returns
+    (count, i, j, distance) of the closest pair like :func:`_overlaps_within`.
+    """
+    if not len(x) or not len(y):
+        return _NO_OVERLAP
+    if tree is not None:
+        d, j = tree.query(x, k=1, distance_upper_bound=cutoff)
+        close = d < cutoff
+        if not close.any():
+            return _NO_OVERLAP
+        count = int(np.sum(tree.query_ball_point(x[close], np.nextafter(cutoff, 0.0),
+                                                 return_length=True)))
+        i = int(np.argmin(d))
+        return count, i, int(j[i]), float(d[i])
+    count, best = 0, _NO_OVERLAP
+    rows = max(1, _CHUNK_PAIRS // len(y))
+    for start in range(0, len(x), rows):
+        chunk = x[start:start + rows]
+        d = np.sqrt(((chunk[:, None, :] - y[None, :, :]) ** 2).sum(axis=-1))
+        close = d < cutoff
+        n_close = int(close.sum())
+        if n_close:
+            count += n_close
+            i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+            if d[i, j] < best[3]:
+                best = (0, start + int(i), int(j), float(d[i, j]))
+    return (count,) + best[1:] if count else _NO_OVERLAP
 
 
 def _sin_between(u_vec, v_rows):
@@ -293,6 +396,12 @@ class Particle:
         Lennard-Jones bead of the scene, bonded (1-2) pairs excluded.
     axis_beads : tuple of int or None
         Local indices (tail, head) of the beads defining the body axis.
+    allow_overlap : bool
+        ``False`` (default): warn with :class:`~openmm_hshake.errors.OverlapWarning`
+        when two beads' centres are closer than the bead diameter 2a (with a
+        relative slack of 1e-9, so that touching beads do not count).
+        ``True``: the overlap is intended; no warning here, nor from
+        :meth:`Scene.add` for the beads of this template among themselves.
 
     Attributes
     ----------
@@ -311,6 +420,7 @@ class Particle:
     residue_name: str = "PAR"
     lennard_jones: dict | None = None
     axis_beads: tuple | None = None
+    allow_overlap: bool = False
 
     def __post_init__(self):
         x = units.positions_to_md(self.coordinates, "coordinates").copy()
@@ -328,6 +438,20 @@ class Particle:
                 f"particle has {len(x)}")
         if self.axis_beads is not None:
             self.axis_beads = tuple(operator.index(k) for k in self.axis_beads)
+        self.allow_overlap = bool(self.allow_overlap)
+        if not self.allow_overlap:
+            self._warn_overlap()
+
+    def _warn_overlap(self):
+        diameter = 2.0 * self.bead_radius
+        count, i, j, d = _overlaps_within(self.coordinates, _overlap_cutoff(self.bead_radius))
+        if not count:
+            return
+        more = f" ({count} overlapping pairs in all)" if count > 1 else ""
+        _warn(f"particle template {self.name!r}: beads {i} and {j} overlap: their centres "
+              f"are {format_length(d)} apart, less than the bead diameter "
+              f"{format_length(diameter)}{more}. Pass allow_overlap=True when building the "
+              "template if the overlap is intended.", OverlapWarning)
 
     @property
     def n_beads(self):
@@ -450,7 +574,7 @@ def sphere(diameter, lennard_jones=None):
                     residue_name="SPH", lennard_jones=_lennard_jones(lennard_jones))
 
 
-def rigid_dimer(diameter, gap_factor=GAP_FACTOR):
+def rigid_dimer(diameter, gap_factor=GAP_FACTOR, allow_overlap=False):
     """RSD: two beads held at d = ``gap_factor`` · D by one distance constraint.
 
     The beads lie on the z axis at ∓d/2 (bead 0 below, bead 1 above), so the
@@ -462,6 +586,9 @@ def rigid_dimer(diameter, gap_factor=GAP_FACTOR):
         Bead diameter D; bare floats are nm.
     gap_factor : float
         d/D; the paper uses 1.001.
+    allow_overlap : bool
+        The beads overlap when ``gap_factor`` < 1; that warns with
+        :class:`~openmm_hshake.errors.OverlapWarning` unless ``True``.
 
     Returns
     -------
@@ -494,10 +621,11 @@ def rigid_dimer(diameter, gap_factor=GAP_FACTOR):
         "axis": np.array([0.0, 0.0, 1.0]),
         "axis_beads": (0, 1),
     })
-    return Particle("RSD", x, cons, 0.5 * dia, props, residue_name="RSD", axis_beads=(0, 1))
+    return Particle("RSD", x, cons, 0.5 * dia, props, residue_name="RSD", axis_beads=(0, 1),
+                    allow_overlap=allow_overlap)
 
 
-def rigid_quadrimer(diameter, gap_factor=GAP_FACTOR):
+def rigid_quadrimer(diameter, gap_factor=GAP_FACTOR, allow_overlap=False):
     """RSQ: the paper's rigid planar rhombic quadrimer a, b, c, d.
 
     Constraints (Sec. IV A): d_ab = d_bc = d_cd = ``gap_factor`` · D, angle
@@ -514,6 +642,10 @@ def rigid_quadrimer(diameter, gap_factor=GAP_FACTOR):
         Bead diameter D; bare floats are nm.
     gap_factor : float
         L/D; the paper uses 1.001.
+    allow_overlap : bool
+        The beads overlap when ``gap_factor`` < 1 (the sides and the short diagonal
+        are L); that warns with
+        :class:`~openmm_hshake.errors.OverlapWarning` unless ``True``.
 
     Returns
     -------
@@ -565,7 +697,8 @@ def rigid_quadrimer(diameter, gap_factor=GAP_FACTOR):
         "axis": np.array([0.0, 0.0, 1.0]),
         "axis_beads": (1, 3),
     })
-    return Particle("RSQ", x, cons, 0.5 * dia, props, residue_name="RSQ", axis_beads=(1, 3))
+    return Particle("RSQ", x, cons, 0.5 * dia, props, residue_name="RSQ", axis_beads=(1, 3),
+                    allow_overlap=allow_overlap)
 
 
 def _rng(seed):
@@ -596,12 +729,13 @@ def _random_chain(n, bond, min_separation, rng, max_attempts=200, max_restarts=2
         if ok:
             return x
     raise RuntimeError(
-        f"could not grow a self-avoiding chain of {n} beads (bond {bond:g} nm, minimum "
-        f"non-bonded separation {min_separation:g} nm)")
+        f"could not grow a self-avoiding chain of {n} beads (bond {format_length(bond)}, "
+        f"minimum non-bonded separation {format_length(min_separation)}); lower "
+        "min_separation or lengthen the bonds")
 
 
 def chain(n, diameter, bond_length, shape="straight", seed=None, lennard_jones=None,
-          min_separation=None, rng=None):
+          min_separation=None, rng=None, allow_overlap=False):
     """A flexible chain of ``n`` beads joined by n − 1 distance constraints.
 
     Parameters
@@ -631,6 +765,11 @@ def chain(n, diameter, bond_length, shape="straight", seed=None, lennard_jones=N
     min_separation : openmm.unit.Quantity or float, optional
         Smallest non-bonded centre distance of the random shape; default D
         (the beads do not overlap).
+    allow_overlap : bool
+        The beads overlap when ``bond_length`` < D (consecutive beads), or for the random
+        shape when ``min_separation`` < D lets non-bonded beads come closer
+        than D; that warns with
+        :class:`~openmm_hshake.errors.OverlapWarning` unless ``True``.
 
     Returns
     -------
@@ -673,4 +812,4 @@ def chain(n, diameter, bond_length, shape="straight", seed=None, lennard_jones=N
         props["axis"] = np.array([1.0, 0.0, 0.0])
         props["axis_beads"] = axis_beads = (0, n - 1)
     return Particle("CHN", x, cons, 0.5 * dia, props, residue_name="CHN",
-                    lennard_jones=lj, axis_beads=axis_beads)
+                    lennard_jones=lj, axis_beads=axis_beads, allow_overlap=allow_overlap)

@@ -260,31 +260,35 @@ class WallModel:
         The one place its message is written.  ``x_shifted``: positions with
         the wall at z = 0; ``idx``: the beads :meth:`beads_off_limits` found;
         ``step``: the positions are a step's result (the message then says
-        what to change), not the model's input.  Lengths are in the model's
-        units: nm (MD units) for a model built from Quantities.
+        what to change), not the model's input.  Lengths are given in nm and
+        µm (MD units, as for a model built from Quantities).
         """
         x = x_shifted
+
+        def fmt(length):
+            return units.format_length(length, digits=6)
+
         k = int(idx[np.argmin(x[idx, 2])])
         z = float(x[k, 2])
         more = f" (and {len(idx) - 1} more beads)" if len(idx) > 1 else ""
         contact = self.wall_contact_height
         if step:
             where = ("below the wall" if contact is None else
-                     f"into contact with the wall (centre {z:.6g} nm above it, "
-                     f"radius {contact:.6g} nm)")
+                     f"into contact with the wall (centre {fmt(z)} above it, "
+                     f"radius {fmt(contact)})")
             return WallPenetrationError(
                 f"the step would put bead {k} {where}{more}; reduce the time step, enable "
                 "step halving or add a repulsive wall force (Scene.add_wall_repulsion)",
                 idx, z)
         if contact is None:
             return WallPenetrationError(
-                f"bead {k} lies {-z:.6g} nm below the wall plane z = {self._wall_z:g} nm"
+                f"bead {k} lies {fmt(-z)} below the wall plane z = {fmt(self._wall_z)}"
                 + more,
                 idx, z)
         return WallPenetrationError(
-            f"bead {k} touches or crosses the wall: its centre is {z:.6g} nm above "
-            f"the wall plane z = {self._wall_z:g} nm, not more than one radius "
-            f"({contact:g} nm); sphere–wall lubrication diverges at contact" + more,
+            f"bead {k} touches or crosses the wall: its centre is {fmt(z)} above "
+            f"the wall plane z = {fmt(self._wall_z)}, not more than one radius "
+            f"({fmt(contact)}); sphere–wall lubrication diverges at contact" + more,
             idx, z - contact)
 
     def beads_off_limits(self, heights):

@@ -2,6 +2,7 @@
 
 * :mod:`.integrator`: :class:`HSHAKEIntegrator` (an ``openmm.CustomIntegrator``)
   and :func:`restore_integrator`;
+* :mod:`.variable`: :class:`VariableHSHAKEIntegrator`, error-controlled steps;
 * :mod:`.carriers`: angle and torsion constraints stored in an ``openmm.System``;
 * :mod:`.reporters`: :class:`HSHAKEReporter`, per-step solver statistics;
 * :mod:`.aggregation`: type-(2) runs, rigid bonds formed on contact.
@@ -14,6 +15,7 @@ from .aggregation import AggregationReporter
 from .carriers import add_angle_constraint, add_torsion_constraint, constraints_from_system
 from .integrator import HSHAKEIntegrator, restore_integrator
 from .reporters import HSHAKEReporter
+from .variable import VariableHSHAKEIntegrator
 
-__all__ = ["HSHAKEIntegrator", "restore_integrator", "HSHAKEReporter", "AggregationReporter",
+__all__ = ["HSHAKEIntegrator", "VariableHSHAKEIntegrator", "restore_integrator", "HSHAKEReporter", "AggregationReporter",
            "add_angle_constraint", "add_torsion_constraint", "constraints_from_system"]

@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import gc
 import math
+import warnings
 import weakref
 
 import numpy as np
@@ -21,12 +22,24 @@ import openmm.unit as u
 
 from .. import constraints as constraints_module
 from .. import dynamics, hydro, platforms, units
-from ..constraints import solvers
-from ..errors import EnergyIncreaseError, UnsupportedForceError
+from ..constraints import geometry, solvers
+from ..errors import (ConstraintViolationError, ConvergenceError, InstabilityError,
+                      RadiusMismatchError, TimestepWarning, UnitsWarning, UnsupportedForceError,
+                      WallOverlapWarning, WallPenetrationError)
 from ..results import RunningStatistics
 from . import carriers
 
 __all__ = ["HSHAKEIntegrator", "restore_integrator"]
+
+#: Unit roundoff of single precision (positions in a DCD, forces on GPU/CPU platforms).
+_SINGLE = 2.0 ** -24
+#: A user's positions may violate a constraint by this many tolerances before
+#: the integrator refuses them (plus what rounding to single precision explains).
+_VIOLATION_FACTOR = 100.0
+#: Default limit of automatic step halving: sub-steps down to δt/2^20.
+DEFAULT_STEP_HALVING = 20
+#: Default displacement limit of one step, in bead radii.
+DEFAULT_DISPLACEMENT_LIMIT = 0.5
 
 # Global variable that marks the integrator; its name is the explanation a
 # user sees when the Python class was lost (XML round trip).
@@ -72,10 +85,12 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         :class:`~openmm_hshake.RPYWall`, :class:`~openmm_hshake.LubricatedRPY` or
         :class:`~openmm_hshake.LubricatedRPYWall`, built with the beads' radius
         and the fluid viscosity (use Quantities, so that it is in MD units).
-    scheme : {"euler", "rk4", "rk4_projected"}
+    scheme : {"euler", "rk4", "rk4_projected", "heun_euler", "bogacki_shampine"}
         Predictor (:data:`openmm_hshake.dynamics.SCHEMES`): Euler (Eq. 9),
-        classic RK4 (Eqs. 10–11), or RK4 with every stage projected on the
-        constraint tangent space (fourth order; see :mod:`openmm_hshake.dynamics`).
+        classic RK4 (Eqs. 10–11), RK4 with every stage projected on the
+        constraint tangent space (fourth order; see :mod:`openmm_hshake.dynamics`),
+        or the projected embedded pairs of :class:`VariableHSHAKEIntegrator`
+        run with a fixed step (second and third order).
     solver : str
         ``"hshake"`` (default), ``"shake_star"``, ``"coupled"``, ``"newton"``,
         ``"direct"``, ``"direct_correction"`` or ``"particle_newton"``
@@ -89,24 +104,47 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
     platform : {"reference", "cpu"} or None
         Kernel platform of the constraint solver (the mobility has its own).
     step_halving : int
-        Automatic step halving: a step whose constraint solve does not
-        converge (or diverges, or meets a singular linearisation), or that
-        would put a bead below the wall, is retried as two half steps, down
-        to δt/2^k with k = ``step_halving`` (:func:`openmm_hshake.dynamics.advance`).
-        0 (default) turns it off; when it happens the step's
-        :class:`~openmm_hshake.results.StepReport` says so (``halvings``,
-        ``n_substeps``) and :attr:`statistics` counts it.
+        Limit of the automatic sub-steps (default 20): a step that fails
+        because it is too long — the stability check below refuses it, its
+        constraint solve does not converge (or diverges, or meets a singular
+        linearisation), or it would put a bead below the wall — is integrated
+        as two half steps, recursively down to δt/2^k with k =
+        ``step_halving`` (:func:`openmm_hshake.dynamics.advance`), before the
+        error is raised.  Only the sub-steps that fail are split, so a
+        transient (a bead launched off a stiff wall) costs a few levels, not
+        2^k sub-steps.  The step still advances the time by δt.  The next
+        step starts from the sub-steps that the end of this one needed, and
+        every 8th step tries one level coarser.  :attr:`last_report` says what happened (``n_substeps``,
+        ``halvings``, ``substep_reasons``) and :attr:`statistics` counts it;
+        the first sub-stepped step of a run warns once
+        (:class:`~openmm_hshake.errors.TimestepWarning`) with the estimated
+        stable step.  0 turns sub-steps off (the behaviour of release 0.1.0).
     energy_tolerance : openmm.unit.Quantity or float or None
-        Stability check (off by default): the potential energy of the
-        integration force groups must not rise from one step to the next by
-        more than this (an energy; bare floats are kJ/mol) plus 1e-12 of its
-        magnitude.  Overdamped motion under conservative forces only lowers
-        it, so a rise means the step overshot.  The check reads the energy
-        with the forces at the start of the next step (no extra force
-        evaluation); on a rise it puts the Context back to the state before
-        the offending step and raises
-        :class:`~openmm_hshake.errors.EnergyIncreaseError`.  Do not use it
-        with non-conservative forces.
+        Energy check (on by default): a step must not raise the potential
+        energy of the integration force groups by more than this (an energy;
+        bare floats are kJ/mol, default 0) plus a bound on its rounding
+        error.  Overdamped motion under conservative forces only lowers it
+        (every OpenMM Force derives from its energy), so a rise means the
+        explicit step overshot.  The energy at the end of a step is read
+        with the forces that the next step uses, so the check costs no extra
+        force evaluation.  ``None`` turns it off.  A step that fails the
+        check is integrated as sub-steps; when the smallest fails too,
+        :class:`~openmm_hshake.errors.EnergyIncreaseError` is raised and the
+        Context is left at the state before the step.
+    displacement_limit : float or None
+        Displacement check: no bead may move more than this many bead radii
+        in one step (default 0.5), nor towards the wall by more than this
+        fraction of its centre's height above it; a step that does is
+        integrated as sub-steps
+        (:class:`~openmm_hshake.errors.DisplacementLimitError` at the limit).
+        ``None`` turns it off.
+    strict : bool
+        Under a far-field wall model (``RPYWall``), a bead whose centre comes
+        closer to the wall than its radius is inside the wall: by default
+        the integrator warns once per run
+        (:class:`~openmm_hshake.errors.WallOverlapWarning`); ``strict=True``
+        raises :class:`~openmm_hshake.errors.WallPenetrationError` instead,
+        leaving the Context at the state before the step.
 
     Notes
     -----
@@ -127,6 +165,23 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
       part in constraints.
     * The Context is found on the first step (the Python ``Context`` holds a
       reference to its integrator); :meth:`bind` sets it explicitly.
+    * Careless input is caught when the integrator binds (its first step),
+      and whenever positions are set on the Context: a mobility radius that
+      differs from the radius recorded in the System by
+      :class:`~openmm_hshake.builders.Scene` raises
+      :class:`~openmm_hshake.errors.RadiusMismatchError`; positions that
+      violate a constraint by more than 100 tolerances raise
+      :class:`~openmm_hshake.errors.ConstraintViolationError`
+      (:meth:`apply_constraints` projects them on purpose); a time step
+      above the estimated stable step (:meth:`stable_timestep`) warns
+      (:class:`~openmm_hshake.errors.TimestepWarning`); numbers that look
+      like a unit mistake warn (:class:`~openmm_hshake.errors.UnitsWarning`).
+    * Forces are reused: those computed at the end of a step (with its
+      energy check) drive the next one, as OpenMM's own integrators reuse
+      theirs.  New positions, a changed Context parameter or a loaded State
+      make the integrator compute them again.  A Force changed with
+      ``updateParametersInContext()`` between steps is not visible to that
+      test: call :meth:`invalidate_forces` after it.
 
     Warnings
     --------
@@ -138,8 +193,9 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
     """
 
     def __init__(self, timestep, mobility, scheme="euler", solver="hshake", tolerance=1e-6,
-                 max_iterations=1000, platform=None, step_halving=0,
-                 runtime_constraints=False, energy_tolerance=None):
+                 max_iterations=1000, platform=None, step_halving=DEFAULT_STEP_HALVING,
+                 runtime_constraints=False, energy_tolerance=0.0,
+                 displacement_limit=DEFAULT_DISPLACEMENT_LIMIT, strict=False, _layout=1):
         dt = float(units.to_md(timestep, units.TIME, "timestep"))
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"timestep must be positive and finite, got {timestep!r}")
@@ -172,6 +228,14 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
             if not (math.isfinite(self._energy_tolerance) and self._energy_tolerance >= 0):
                 raise ValueError(f"energy_tolerance must be a finite energy >= 0, got "
                                  f"{energy_tolerance!r}")
+        if displacement_limit is None:
+            self._displacement_limit = None
+        else:
+            self._displacement_limit = float(displacement_limit)
+            if not (math.isfinite(self._displacement_limit) and self._displacement_limit > 0):
+                raise ValueError(f"displacement_limit must be a positive number of bead radii "
+                                 f"(or None), got {displacement_limit!r}")
+        self._strict = bool(strict)
         # Everything needed to rebuild the Python object from XML.
         self.addGlobalVariable(LOST_CLASS_MARKER, 1e308)
         self.addGlobalVariable("hshake_mobility_model", model_code)
@@ -199,6 +263,19 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         if runtime_constraints:
             for k in range(_RUNTIME_VARIABLES):
                 self.addPerDofVariable(f"hshake_runtime_{k}", -1.0)
+        # Added after release 0.1.0.  An integrator restored from a 0.1.0 file
+        # keeps that release's variables (``_layout=0``), so that its
+        # checkpoints load; it runs without the new checks, as 0.1.0 did.
+        self._layout = int(_layout)
+        if self._layout >= 1:
+            self.addGlobalVariable("hshake_displacement_limit", -1.0 if self._displacement_limit
+                                   is None else self._displacement_limit)
+            self.addGlobalVariable("hshake_strict", float(self._strict))
+            self.addGlobalVariable("hshake_substep_hint", 0)
+        elif displacement_limit is not None or strict:
+            raise ValueError("an integrator with the variables of release 0.1.0 has no "
+                             "displacement limit or strict mode")
+        self._substep_hint = 0
         # Only a plain copy ever runs this: inf − inf poisons the positions.
         m = LOST_CLASS_MARKER
         self.addComputePerDof("x", f"x + {m}*{m} - {m}*{m}")
@@ -206,6 +283,7 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         self._scene = None
         self.last_report = None
         self.statistics = RunningStatistics()
+        self.stable_step_estimate = None
 
     # -- OpenMM-style accessors ------------------------------------------
     @property
@@ -241,7 +319,9 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
                     max_iterations=self._max_iterations, platform=self._platform,
                     step_halving=self._step_halving,
                     runtime_constraints=bool(self._runtime_capacity),
-                    energy_tolerance=self._energy_tolerance)
+                    energy_tolerance=self._energy_tolerance,
+                    displacement_limit=self._displacement_limit, strict=self._strict,
+                    _layout=self._layout)
 
     def __deepcopy__(self, memo):
         args = self._init_args()
@@ -259,7 +339,10 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         return {"args": args, "groups": int(self.getIntegrationForceGroups())}
 
     def __setstate__(self, state):
-        self.__init__(**state["args"])
+        args = dict(state["args"])
+        if "displacement_limit" not in args:  # pickled by release 0.1.0
+            args.update(displacement_limit=None, strict=False, _layout=0)
+        self.__init__(**args)
         self.setIntegrationForceGroups(state["groups"])
 
     # -- binding ------------------------------------------------------------
@@ -309,18 +392,158 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         carrier_groups = set(carriers.carrier_force_groups(system))
         mask = self.getIntegrationForceGroups()
         groups = {g for g in range(32) if (mask >> g) & 1} - carrier_groups
-        mirror = context.getPlatform().getName() not in ("Reference", "CPU")
-        self._scene = {"n": n, "mobile": mobile, "all_mobile": len(mobile) == n,
-                       "system_constraints": list(carriers.constraints_from_system(
-                           system)),
-                       "groups": groups, "mirror": mirror, "last_written": None,
-                       "last_x": None, "runtime_version": None}
+        platform_name = context.getPlatform().getName()
+        mirror = platform_name not in ("Reference", "CPU")
+        double = platform_name == "Reference" or any(
+            context.getPlatform().getPropertyValue(context, name) == "double"
+            for name in context.getPlatform().getPropertyNames() if name == "Precision")
+        self._check_radius(system)
+        try:
+            return self._bind_positions(context, system, n, mobile, groups, mirror, double)
+        except BaseException:
+            self._scene = None  # a failed bind leaves nothing half-bound: the next step binds
+            raise
+
+    def _bind_positions(self, context, system, n, mobile, groups, mirror, double):
+        scene = self._scene = {
+            "n": n, "mobile": mobile, "all_mobile": len(mobile) == n,
+            "system_constraints": list(carriers.constraints_from_system(system)),
+            "groups": groups, "mirror": mirror, "last_written": None, "last_x": None,
+            "runtime_version": None, "cache": None,
+            "roundoff": 2.0 ** -53 if double else _SINGLE,
+            "warned": set(), "first_step": True,
+            "radius": self._mobility.radius.value_in_unit(units.LENGTH),
+            "parameters": [name for name in context.getParameters()
+                           if not (name.startswith("hshake_") and name.endswith("_carrier"))]}
         if self._runtime_capacity:
             self._load_runtime_constraints()
-        x = context.getState(getPositions=True).getPositions(asNumpy=True)
-        self._scene["constraints"] = self._constraint_set(
-            np.asarray(x.value_in_unit(u.nanometer)))
-        return self._scene
+        x = np.asarray(context.getState(getPositions=True).getPositions(asNumpy=True)
+                       .value_in_unit(u.nanometer))
+        if n > 1 and not x.any():
+            raise ValueError("the Context's positions have not been set (every particle is at "
+                             "the origin): call context.setPositions(scene.positions) before "
+                             "the first step")
+        scene["constraints"] = self._constraint_set(x)
+        self._check_units(x[mobile])
+        self._check_timestep(context, x)
+        return scene
+
+    # -- careless input ---------------------------------------------------------
+    def _check_radius(self, system):
+        radii = carriers.bead_radii_from_system(system)
+        if radii is None:
+            return
+        a = self._mobility.radius.value_in_unit(units.LENGTH)
+        bad = np.flatnonzero(np.isfinite(radii) & ~np.isclose(radii, a, rtol=1e-6, atol=0.0))
+        if bad.size:
+            k = int(bad[0])
+            raise RadiusMismatchError(
+                f"the mobility's bead radius is {units.format_length(a)}, but particle {k} "
+                f"(and {bad.size - 1} more) was built with radius "
+                f"{units.format_length(radii[k])}: build the mobility with the Scene's "
+                "bead_radius (bare floats are nm)" if bad.size > 1 else
+                f"the mobility's bead radius is {units.format_length(a)}, but particle {k} "
+                f"was built with radius {units.format_length(radii[k])}: build the mobility "
+                "with the Scene's bead_radius (bare floats are nm)", a, float(radii[k]))
+
+    def _warn_once(self, key, message, category):
+        warned = self._scene["warned"]
+        if key not in warned:
+            warned.add(key)
+            warnings.warn(message, category, stacklevel=4)
+
+    def _check_units(self, x):
+        eta = self._mobility.viscosity.value_in_unit(units.VISCOSITY)
+        if eta < 1.0:  # 1.66e-6 Pa·s: below every gas (air 1.8e-5 Pa·s)
+            pa_s = (eta * units.VISCOSITY / u.AVOGADRO_CONSTANT_NA).value_in_unit(
+                u.pascal * u.second)
+            self._warn_once(
+                "viscosity", f"the mobility's viscosity is {eta:.4g} kJ/mol·ps/nm³ = "
+                f"{pa_s:.3g} Pa·s, below that of any fluid (water: 1e-3 Pa·s = 602 "
+                "kJ/mol·ps/nm³): bare floats are MD units; give the viscosity as a Quantity "
+                "(e.g. 1e-3*u.pascal*u.second)", UnitsWarning)
+        a = self._mobility.radius.value_in_unit(units.LENGTH)
+        if len(x) > 1 and a < 1.0:
+            span = float(np.ptp(x, axis=0).max())
+            if span > 1000.0:
+                self._warn_once(
+                    "units", f"the mobility's bead radius is {units.format_length(a)} but the "
+                    f"positions span {units.format_length(span)}: bare floats are MD units "
+                    "(nm, ps, kJ/mol); give the radius as a Quantity (e.g. 0.5*u.micrometer)",
+                    UnitsWarning)
+
+    def _check_positions(self, x_all):
+        """Checks of positions the user set: constraints satisfied, beads outside the wall."""
+        scene = self._scene
+        cs = scene["constraints"]
+        x = x_all[scene["mobile"]]
+        if len(cs):
+            residuals = cs.residuals(x)
+            a = self._mobility.radius.value_in_unit(units.LENGTH)
+            limit = (_VIOLATION_FACTOR * self.getConstraintTolerance()
+                     + 64.0 * _SINGLE * float(np.abs(x).max()) / a)
+            k = int(np.argmax(residuals))
+            if residuals[k] > limit:
+                self._raise_violation(cs, x, k, residuals[k], limit)
+        self._check_inside_wall(x)
+
+    def _raise_violation(self, cs, x, k, residual, limit):
+        c = cs[k]
+        particles = tuple(int(self._scene["mobile"][p]) for p in c.particles)
+        if c.kind == "distance":
+            value = float(np.linalg.norm(x[c.particles[0]] - x[c.particles[1]]))
+            what = (f"target {units.format_length(c.target)}, current distance "
+                    f"{units.format_length(value)} ({100 * (value / c.target - 1):+.3g} %)")
+        else:
+            measure = geometry.bond_angle if c.kind == "angle" else geometry.dihedral
+            value = float(measure(x, *c.particles))
+            what = (f"target {math.degrees(c.target):.6g}°, current angle "
+                    f"{math.degrees(value):.6g}°")
+        raise ConstraintViolationError(
+            f"the positions violate constraint {k} ({c.kind} "
+            f"{'-'.join(str(p) for p in particles)}): {what}; its relative residual "
+            f"{residual:.3g} ({'|r² − d²|/d²' if c.kind == 'distance' else '|θ − α|/α'}, "
+            "as the tolerance measures it) exceeds the "
+            f"{limit:.3g} allowed (100 × the tolerance, plus what rounding the positions to "
+            "single precision explains). Set positions that satisfy the constraints, or call "
+            "integrator.apply_constraints() to project them", k, particles, c.target, value,
+            float(residual))
+
+    def _check_inside_wall(self, x):
+        mobility = self._mobility
+        if not getattr(mobility, "has_wall", False) or mobility.wall_contact_height is not None:
+            return
+        a = mobility.radius.value_in_unit(units.LENGTH)
+        heights = x[:, 2] - mobility.wall_z.value_in_unit(units.LENGTH)
+        inside = np.flatnonzero(heights < a)
+        if not inside.size:
+            return
+        k = int(inside[np.argmin(heights[inside])])
+        bead = int(self._scene["mobile"][k])
+        message = (f"bead {bead}'s centre is {units.format_length(heights[k])} above the wall, "
+                   f"less than its radius {units.format_length(a)}: the bead is inside the "
+                   "wall, which is not physical (RPYWall regularises the mobility there)"
+                   + (f"; {inside.size - 1} more beads are inside it too"
+                      if inside.size > 1 else ""))
+        fix = ("add a wall repulsion (Scene.add_double_layer_wall or "
+               "Scene.add_wall_repulsion), or start the beads at least a radius above the wall")
+        if self._strict:
+            raise WallPenetrationError(f"{message} (strict=True): {fix}", inside,
+                                       float(heights[k]))
+        self._warn_once("inside_wall", f"{message}; {fix}, or pass strict=True to raise. This "
+                        "warning is given once per run: later beads inside the wall are not "
+                        "reported", WallOverlapWarning)
+
+    def _check_timestep(self, context, x_all):
+        estimate = self._estimate(context, x_all, max_iterations=10)
+        dt = self.getStepSize().value_in_unit(u.picosecond)
+        if dt > estimate.timestep:
+            self._warn_once(
+                "timestep", f"the time step {dt / dynamics.PS_PER_S:.4g} s exceeds the "
+                f"estimated stable {self._scheme} step {estimate.seconds:.3g} s of this scene "
+                "at its current positions: steps will be integrated as sub-steps (at extra "
+                f"cost). Use timestep <= {estimate.seconds:.3g} s, or soften the stiffest "
+                "force (for a wall, Scene.add_double_layer_wall)", TimestepWarning)
 
     def _constraint_set(self, x, runtime=None):
         """The ConstraintSet the step enforces: System's plus run-time ones, validated.
@@ -454,31 +677,143 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
 
     # -- positions with full precision ------------------------------------
     def _positions(self, context, state):
+        """Float64 positions and whether they are the ones this integrator wrote last."""
         scene = self._scene
         p = state.getPositions(asNumpy=True).value_in_unit(u.nanometer)
         p = np.array(p, dtype=np.float64)
+        ours = scene["last_written"] is not None and np.array_equal(p, scene["last_written"])
         if not scene["mirror"]:
-            return p
-        if scene["last_written"] is not None and np.array_equal(p, scene["last_written"]):
-            return scene["last_x"].copy()
+            return p, ours
+        if ours:
+            return scene["last_x"].copy(), True
         mirror = np.array([list(v) for v in self.getPerDofVariableByName(_POSITION_MIRROR)])
         if mirror.shape == p.shape and np.allclose(mirror, p, rtol=1e-6, atol=1e-6):
-            return mirror  # restored from a checkpoint or State
-        return p  # the user set new positions
+            return mirror, False  # restored from a checkpoint or State
+        return p, False  # the user set new positions
 
-    def _write_positions(self, context, x):
+    def _write_positions(self, context, x, already_set=False):
+        """Put x in the Context (``already_set``: the last force evaluation did)."""
         scene = self._scene
-        context.setPositions(x)
+        if not already_set:
+            context.setPositions(x)
         if scene["mirror"]:
             self.setPerDofVariableByName(_POSITION_MIRROR, [openmm.Vec3(*r) for r in x])
-            scene["last_written"] = np.array(
-                context.getState(getPositions=True).getPositions(asNumpy=True)
-                .value_in_unit(u.nanometer))
-            scene["last_x"] = x.copy()
+        scene["last_written"] = np.array(
+            context.getState(getPositions=True).getPositions(asNumpy=True)
+            .value_in_unit(u.nanometer)) if scene["mirror"] else np.array(x, dtype=np.float64)
+        scene["last_x"] = x.copy()
 
     def _forces(self, context):
         state = context.getState(getForces=True, groups=self._scene["groups"])
         return np.array(state.getForces(asNumpy=True).value_in_unit(units.FORCE))
+
+    def _forces_and_energy(self, context):
+        state = context.getState(getForces=True, getEnergy=True, groups=self._scene["groups"])
+        return (np.array(state.getForces(asNumpy=True).value_in_unit(units.FORCE)),
+                state.getPotentialEnergy().value_in_unit(units.ENERGY))
+
+    def invalidate_forces(self):
+        """Compute the forces again at the next step (after ``updateParametersInContext``)."""
+        if self._scene is not None:
+            self._scene["cache"] = None
+
+    def _evaluators(self, context, x_all):
+        """force_fn(x) and energy_fn(x) on the mobile particles, and the record of the last
+        energy evaluation (full forces), from which the next step's forces are taken."""
+        scene = self._scene
+        mobile = scene["mobile"]
+        record = {}
+        if scene["all_mobile"]:
+            def full(x):
+                return x
+        else:
+            def full(x):
+                out = x_all.copy()
+                out[mobile] = x
+                return out
+
+        def force_fn(x):
+            context.setPositions(full(x))
+            f = self._forces(context)
+            return f if scene["all_mobile"] else f[mobile]
+
+        def energy_fn(x):
+            context.setPositions(full(x))
+            f, e = self._forces_and_energy(context)
+            record.update(x=x, forces=f, energy=e)
+            return (f if scene["all_mobile"] else f[mobile]), e
+
+        return force_fn, energy_fn, record
+
+    # -- the stable step -------------------------------------------------------
+    def stable_timestep(self, context=None, max_iterations=20):
+        """Estimate the largest stable step of this integrator's scheme at the current positions.
+
+        A few power iterations on μ·(−∂F/∂x) with force differences
+        (:func:`openmm_hshake.dynamics.estimate_stable_timestep`): the
+        stiffest force, along the mobility, sets the step.  The Context is
+        left as it was.  Forces not yet felt (a wall the beads have not
+        reached) are not seen.  The full result is kept in
+        :attr:`stable_step_estimate`.
+
+        Returns
+        -------
+        openmm.unit.Quantity
+            In ps (``inf`` ps when no force is stiff); ``.value_in_unit(u.second)``
+            for seconds.
+        """
+        context = self._find_context() if context is None else self.bind(context)
+        if self._scene is None:
+            self._bind_scene(context)
+        state = context.getState(getPositions=True)
+        x_all, _ = self._positions(context, state)
+        return self._estimate(context, x_all, max_iterations).timestep * u.picosecond
+
+    def _estimate(self, context, x_all, max_iterations):
+        scene = self._scene
+        force_fn, _, _ = self._evaluators(context, x_all)
+        try:
+            estimate = dynamics.estimate_stable_timestep(
+                x_all[scene["mobile"]], force_fn, self._mobility, self._scheme,
+                max_iterations=max_iterations)
+        finally:
+            context.setPositions(x_all)
+            scene["cache"] = None
+        self.stable_step_estimate = estimate
+        return estimate
+
+    # -- constraints on purpose -------------------------------------------------
+    def apply_constraints(self, context=None):
+        """Project the Context's positions onto the constraints, in the mobility metric.
+
+        The integrator's solver corrects the positions along μ∇σ (Eq. 12 with
+        the current positions as both r' and r(t0)), to the integrator's
+        tolerance.  Use it on positions that violate the constraints on
+        purpose (a hand-built or perturbed configuration); the integrator
+        refuses to step from such positions otherwise.
+
+        Returns
+        -------
+        ConstraintSolveResult
+        """
+        context = self._find_context() if context is None else self.bind(context)
+        if self._scene is None:
+            self._bind_scene(context)
+        scene = self._scene
+        x_all, _ = self._positions(context, context.getState(getPositions=True))
+        mobile = scene["mobile"]
+        x = x_all[mobile]
+        dt = self.getStepSize().value_in_unit(u.picosecond)
+        corrected, result = solvers.solve(x, x, scene["constraints"], self._mobility, dt,
+                                          solver=self._solver,
+                                          tolerance=self.getConstraintTolerance(),
+                                          max_iterations=self._max_iterations,
+                                          platform=self._platform)
+        new = x_all.copy()
+        new[mobile] = corrected
+        self._write_positions(context, new)
+        scene["cache"] = None
+        return result
 
     # -- the step -----------------------------------------------------------
     def step(self, steps=1):
@@ -487,10 +822,11 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         Raises
         ------
         HSHAKEError
-            (ConvergenceError, NonFiniteForceError, WallPenetrationError,
-            ConstraintGeometryError, ...) on a failed step; the Context is left
-            at the last good state (positions, time and step count), whatever
-            the exception (an interrupted step is rolled back too).
+            (ConvergenceError, InstabilityError, NonFiniteForceError,
+            WallPenetrationError, ConstraintGeometryError, ...) on a failed
+            step; the Context is left at the last good state (positions, time
+            and step count), whatever the exception (an interrupted step is
+            rolled back too).
         """
         context = self._find_context()
         if self._scene is None:
@@ -498,78 +834,203 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         for _ in range(int(steps)):
             self._one_step(context)
 
-    def _one_step(self, context):
+    def _start(self, context):
+        """Positions, forces and energy at the start of a step (forces reused when valid)."""
         scene = self._scene
         self._sync_runtime_constraints(context)
+        state = context.getState(getPositions=True)
+        x_all, ours = self._positions(context, state)
+        cache = scene["cache"]
+        if not ours:
+            self._check_positions(x_all)
+        if cache is not None and ours and cache["parameters"] == self._parameters(context):
+            return x_all, cache["forces"], cache["energy"]
         check_energy = self._energy_tolerance is not None
-        state = context.getState(getPositions=True, getForces=True, getEnergy=check_energy,
-                                 groups=scene["groups"])
-        x_all = self._positions(context, state)
+        state = context.getState(getForces=True, getEnergy=check_energy, groups=scene["groups"])
         f_all = np.array(state.getForces(asNumpy=True).value_in_unit(units.FORCE))
-        if check_energy:
-            self._check_energy(context, x_all, state)
-        mobile = scene["mobile"]
-        dt = self.getStepSize().value_in_unit(u.picosecond)
+        energy = state.getPotentialEnergy().value_in_unit(units.ENERGY) if check_energy \
+            else None
+        return x_all, f_all, energy
 
-        if scene["all_mobile"]:
-            def force_fn(x):
-                context.setPositions(x)
-                return self._forces(context)
-            x0, f0 = x_all, f_all
-        else:
-            def force_fn(x):
-                full = x_all.copy()
-                full[mobile] = x
-                context.setPositions(full)
-                return self._forces(context)[mobile]
+    def _parameters(self, context):
+        """The values of the Context's parameters that forces may use (not our carriers'
+        markers); a Context never gains parameters after it is made."""
+        return tuple(context.getParameter(name) for name in self._scene["parameters"])
+
+    def _check(self, energy_fn):
+        if self._energy_tolerance is None and self._displacement_limit is None:
+            return None
+        return dynamics.StabilityCheck(
+            energy_fn=None if self._energy_tolerance is None else energy_fn,
+            energy_tolerance=self._energy_tolerance or 0.0,
+            roundoff=self._scene["roundoff"], displacement_limit=self._displacement_limit,
+            radius=self._scene["radius"])
+
+    def _advance(self, x0, f0, e0, force_fn, check, dt):
+        """One step of δt from x0: (positions, report, time advanced in ps)."""
+        # Start from the sub-steps the last step needed; every 8th step tries
+        # one level coarser, so that the sub-steps end when the stiffness does.
+        hint = self._get_hint()
+        if self._scene["context_step"] % 8 == 0:
+            hint -= 1
+        x1, report = dynamics.advance(
+            x0, force_fn, self._mobility, self._scene["constraints"], dt,
+            max_halvings=self._step_halving, forces0=f0, check=check, energy0=e0,
+            min_halvings=min(hint, self._step_halving), scheme=self._scheme,
+            solver=self._solver, tolerance=self.getConstraintTolerance(),
+            max_iterations=self._max_iterations, platform=self._platform)
+        self._set_hint(report.final_halvings)
+        return x1, report, dt
+
+    def _get_hint(self):
+        if self._layout >= 1:  # carried by checkpoints and States
+            return int(self.getGlobalVariableByName("hshake_substep_hint"))
+        return 0  # release 0.1.0 always tried the whole step first
+
+    def _set_hint(self, halvings):
+        if self._layout >= 1:
+            self.setGlobalVariableByName("hshake_substep_hint", halvings)
+
+    def _one_step(self, context):
+        scene = self._scene
+        x_all, f_all, e0 = self._start(context)
+        mobile = scene["mobile"]
+        force_fn, energy_fn, record = self._evaluators(context, x_all)
+        check = self._check(energy_fn)
+        if not scene["all_mobile"]:
             x0, f0 = x_all[mobile], f_all[mobile]
+        else:
+            x0, f0 = x_all, f_all
+        dt = self.getStepSize().value_in_unit(u.picosecond)
+        scene["context_step"] = context.getStepCount()
         try:
-            x1, report = dynamics.advance(
-                x0, force_fn, self._mobility, scene["constraints"], dt,
-                max_halvings=self._step_halving, forces0=f0, scheme=self._scheme,
-                solver=self._solver, tolerance=self.getConstraintTolerance(),
-                max_iterations=self._max_iterations, platform=self._platform)
+            x1, report, taken = self._advance(x0, f0, e0, force_fn, check, dt)
             # (dynamics.step has refused any position the mobility's wall forbids)
+            self._check_inside_wall(x1)
+        except (InstabilityError, ConvergenceError, WallPenetrationError) as exc:
+            context.setPositions(x_all)
+            scene["cache"] = None
+            if self._step_halving == 0 and not isinstance(exc, InstabilityError):
+                raise  # (no sub-steps were tried: the error says it all)
+            raise self._explain(exc, context, x_all) from exc
         except BaseException:
             # whatever stopped the step (an HSHAKEError, an OpenMM or numpy
             # error, KeyboardInterrupt), the force evaluations have moved the
             # Context to some stage's positions: put the last good ones back
             context.setPositions(x_all)
+            scene["cache"] = None
             raise
         if scene["all_mobile"]:
             new = x1
         else:
             new = x_all.copy()
             new[mobile] = x1
-        self._write_positions(context, new)
-        scene["energy_written"] = new if self._energy_tolerance is not None else None
-        context.setTime(context.getState().getTime() + self.getStepSize())
+        evaluated = bool(record) and np.array_equal(record["x"], x1)
+        self._write_positions(context, new, already_set=evaluated)
+        if evaluated:
+            scene["cache"] = {"forces": record["forces"], "energy": record["energy"],
+                              "parameters": self._parameters(context)}
+        else:
+            scene["cache"] = None
+        context.setTime(context.getState().getTime() + taken * u.picosecond)
         context.setStepCount(context.getStepCount() + 1)
         self.last_report = report
         self.statistics.add(report)
+        self._after_step(context, x_all, new, f0, e0, report)
 
-    def _check_energy(self, context, x_all, state):
-        """Compare with the energy before the previous step; roll it back on a rise."""
+    def _after_step(self, context, x_all, x_new, f0, e0, report):
+        """Warnings that a finished step can give (once per run)."""
         scene = self._scene
-        energy = state.getPotentialEnergy().value_in_unit(units.ENERGY)
-        prev = scene.get("energy_prev")
-        ours = scene.get("energy_written")
-        if prev is not None and ours is not None and np.array_equal(x_all, ours):
-            e0, x_prev, t_prev, n_prev = prev
-            limit = self._energy_tolerance + 1e-12 * max(abs(e0), abs(energy))
-            if not energy - e0 <= limit:  # NaN included
-                scene["energy_prev"] = scene["energy_written"] = None
-                self._write_positions(context, x_prev)
-                context.setTime(t_prev)
-                context.setStepCount(n_prev)
-                raise EnergyIncreaseError(
-                    f"step {n_prev} raised the potential energy from {e0:.10g} to "
-                    f"{energy:.10g} kJ/mol (by {energy - e0:.3g}, tolerance {limit:.3g}): "
-                    "overdamped motion under conservative forces only lowers it, so the "
-                    "time step is too long for these forces; the Context is back at the "
-                    f"state before step {n_prev}", e0, energy, n_prev)
-        scene["energy_prev"] = (energy, x_all.copy(), context.getState().getTime(),
-                                context.getStepCount())
+        if scene["first_step"]:
+            scene["first_step"] = False
+            a = self._mobility.radius.value_in_unit(units.LENGTH)
+            if report.max_displacement < 1e-9 * a and np.abs(f0).max(initial=0.0) > 0.0:
+                self._warn_once(
+                    "first_step", f"the first step moved no bead by more than 1e-9 of its "
+                    f"radius (at most {units.format_length(report.max_displacement)} in "
+                    f"{self.getStepSize().value_in_unit(u.second):.4g} s): check the units. "
+                    "Bare floats are MD units (nm, ps, kJ/mol): a timestep of 0.01 is 0.01 ps, "
+                    "and a force of 1e-15 is 1e-15 kJ/mol/nm", UnitsWarning)
+        if report.halvings and report.substep_reasons and "substeps" not in scene["warned"]:
+            self._warn_substeps(context, x_all, x_new, report)
+        elif report.n_substeps == 1 and e0 is not None and "overshoot" not in scene["warned"]:
+            self._check_overshoot(context, x_all, x_new, f0, e0, report)
+
+    def _stable_step_text(self, context, *positions):
+        """The stable-step estimate at the given positions (the smallest), for a message."""
+        estimate = min(self._estimate(context, x, max_iterations=10).seconds for x in positions)
+        self._write_positions(context, positions[-1])
+        if math.isinf(estimate):
+            return ("no stiffness is measurable at these positions (a force that switches on "
+                    "abruptly, like the edge of Scene.add_wall_repulsion, is not seen)")
+        return f"the estimated stable {self._scheme} step there is {estimate:.3g} s"
+
+    def _warn_substeps(self, context, x_all, x_new, report):
+        reasons = ", ".join(_REASONS.get(r, r) for r in report.substep_reasons)
+        dt = self.getStepSize().value_in_unit(u.second)
+        shortest = dt / 2 ** report.halvings
+        self._warn_once(
+            "substeps", f"step {context.getStepCount() - 1} was integrated as "
+            f"{report.n_substeps} sub-steps, the shortest {shortest:.3g} s (δt/"
+            f"{2 ** report.halvings}), because {reasons}; "
+            f"{self._stable_step_text(context, x_all, x_new)}, δt is {dt:.3g} s. Sub-steps "
+            "keep the run stable at extra cost (statistics.halved_steps counts them). The "
+            "stiffest force sets the stable step: a softer one (for a wall, "
+            "Scene.add_double_layer_wall) allows longer steps; a shorter timestep or "
+            "VariableHSHAKEIntegrator only chooses the short steps for you. This warning is "
+            "given once per run.", TimestepWarning)
+
+    def _check_overshoot(self, context, x_all, x_new, f0, e0, report):
+        """Warn once when a step lost most of its first-order energy decrease.
+
+        For Euler on a mode of stiffness λ the energy falls by (1 − λδt/2) of
+        the work F·Δx: less than a quarter of it means λδt > 1.5, a step that
+        overshoots the minimum along that mode and zigzags, though it is
+        still (barely) stable.
+        """
+        mobile = self._scene["mobile"]
+        work = float(np.vdot(f0, x_new[mobile] - x_all[mobile]))
+        drop = e0 - report.energy
+        if work > 0.0 and drop < 0.25 * work and work > 1e-6 * (abs(e0) + abs(report.energy)):
+            dt = self.getStepSize().value_in_unit(u.second)
+            self._warn_once(
+                "overshoot", f"step {context.getStepCount() - 1} lowered the potential energy "
+                f"by only {drop / work:.2f} of the work of the forces: the step overshoots "
+                "along the stiffest mode, and the motion zigzags from step to step; "
+                f"{self._stable_step_text(context, x_all, x_new)}, δt is {dt:.3g} s. Use a "
+                "timestep below half the stable step (or VariableHSHAKEIntegrator). This "
+                "warning is given once per run.", TimestepWarning)
+
+    def _failure_message(self, n, exc, hint):
+        dt = self.getStepSize().value_in_unit(u.second)
+        return (f"step {n} (δt = {dt:.4g} s) is unstable even in sub-steps of "
+                f"δt/{2 ** self._step_halving}: {exc}{hint}. The Context is back at the "
+                f"state before step {n}. Use a shorter timestep, a larger step_halving, "
+                "softer forces, or VariableHSHAKEIntegrator")
+
+    def _explain(self, exc, context, x_all):
+        """The InstabilityError of a step that sub-steps could not save, with the step and
+        the estimated stable step in its message."""
+        n = context.getStepCount()
+        try:
+            estimate = self._estimate(context, x_all, max_iterations=10).seconds
+            hint = f"; the estimated stable {self._scheme} step here is {estimate:.3g} s"
+        except Exception:  # the explanation must not hide the error
+            hint = ""
+        message = self._failure_message(n, exc, hint)
+        new = copy.copy(exc)
+        new.args = (message,)
+        new.step = n
+        return new
+
+
+_REASONS = {"EnergyIncreaseError": "the potential energy rose",
+            "DisplacementLimitError": "a bead moved further than the displacement limit",
+            "ConvergenceError": "the constraint solve did not converge",
+            "ConstraintGeometryError": "the constraint linearisation became singular",
+            "WallPenetrationError": "a bead would have crossed the wall",
+            "error_estimate": "the error estimate exceeded the tolerance"}
+
 
 def restore_integrator(integrator):
     """Rebuild an :class:`HSHAKEIntegrator` from a plain ``CustomIntegrator``.
@@ -591,17 +1052,29 @@ def restore_integrator(integrator):
               if key.startswith("hshake_")}
     mobility = cls.from_serial_parameters(names["hshake_radius"], names["hshake_viscosity"],
                                           values)
-    new = HSHAKEIntegrator(integrator.getStepSize(), mobility,
-                           scheme=dynamics.scheme_by_code(names["hshake_scheme"]).name,
-                           solver=solvers.solver_by_code(names["hshake_solver"]).name,
-                           tolerance=integrator.getConstraintTolerance(),
-                           max_iterations=int(names["hshake_max_iterations"]),
-                           platform=platform,
-                           step_halving=int(names.get("hshake_step_halving", 0)),
-                           energy_tolerance=(None if names.get("hshake_energy_tolerance", -1.0)
-                                             < 0 else names["hshake_energy_tolerance"]),
-                           runtime_constraints=any(
-                               integrator.getPerDofVariableName(k) == "hshake_runtime_0"
-                               for k in range(integrator.getNumPerDofVariables())))
+    common = dict(
+        mobility=mobility, scheme=dynamics.scheme_by_code(names["hshake_scheme"]).name,
+        solver=solvers.solver_by_code(names["hshake_solver"]).name,
+        tolerance=integrator.getConstraintTolerance(),
+        max_iterations=int(names["hshake_max_iterations"]), platform=platform,
+        energy_tolerance=(None if names.get("hshake_energy_tolerance", -1.0) < 0
+                          else names["hshake_energy_tolerance"]),
+        displacement_limit=(None if names.get("hshake_displacement_limit", -1.0) < 0
+                            else names["hshake_displacement_limit"]),
+        strict=bool(names.get("hshake_strict", 0.0)),
+        runtime_constraints=any(integrator.getPerDofVariableName(k) == "hshake_runtime_0"
+                                for k in range(integrator.getNumPerDofVariables())))
+    if "hshake_error_tolerance" in names:
+        from .variable import VariableHSHAKEIntegrator
+
+        new = VariableHSHAKEIntegrator(
+            names["hshake_error_tolerance"],
+            max_step_size=names["hshake_max_step_size"] or None, **common)
+        new.setGlobalVariableByName("hshake_next_step", names["hshake_next_step"])
+        new.setStepSize(integrator.getStepSize())
+    else:
+        new = HSHAKEIntegrator(integrator.getStepSize(),
+                               step_halving=int(names.get("hshake_step_halving", 0)),
+                               _layout=1 if "hshake_substep_hint" in names else 0, **common)
     new.setIntegrationForceGroups(integrator.getIntegrationForceGroups())
     return new

@@ -15,6 +15,9 @@ _COLUMNS = (
     ("Max relative residual", lambda sim, rep: rep.solve.residual),
     ("Worst constraint", lambda sim, rep: rep.solve.worst_constraint),
     ("Step wall time (s)", lambda sim, rep: rep.wall_time),
+    # added after release 0.1.0: the stability sub-steps and the adaptive step
+    ("Sub-steps", lambda sim, rep: rep.n_substeps),
+    ("Step size (ps)", lambda sim, rep: rep.timestep),
 )
 
 

@@ -31,6 +31,21 @@ double precision: OpenMM's ``CPU`` platform evaluates forces in single
 precision, which would put a floor of ~1e-7 (relative) under every error
 measured here.
 
+Adaptive runs
+-------------
+The study also runs the variable-step integrator: for every embedded pair
+of ``adaptive_schemes`` (default ``heun_euler``, ``bogacki_shampine``),
+solver and error tolerance of ``error_tolerances`` (default 1e-2 … 1e-5
+bead radii), a loop of :func:`openmm_hshake.dynamics.adaptive_step` — the
+core of :class:`~openmm_hshake.VariableHSHAKEIntegrator` — from t = 0 that
+trims the step before each sample time to land on it, with the same force
+function, mobility, constraints and (main) constraint tolerance.  Its rows
+(``mode = "adaptive"``) join the table, the CSV, the JSON, the Pareto front
+and the plot; the observed orders are of the fixed-step rows only, and
+:meth:`ErrorStudy.tolerance_slopes` gives the adaptive runs' slope of error
+against error tolerance.  The default fixed-step grid is
+:data:`FIXED_SCHEMES`, not every registered scheme.
+
 Reference run
 -------------
 By default ``rk4_projected`` + ``hshake`` at δt_ref = min(δt)/8 and
@@ -61,7 +76,18 @@ from ..errors import HSHAKEError
 
 __all__ = ["integrate", "observed_orders", "Problem", "ReferenceRun", "ErrorStudy",
            "PROBLEMS", "make_problem", "problem_from_setup", "openmm_force_function",
-           "compute_reference", "error_vs_time", "pareto_mask", "rpy_chain5"]
+           "compute_reference", "error_vs_time", "pareto_mask", "rpy_chain5",
+           "FIXED_SCHEMES", "ADAPTIVE_SCHEMES", "ERROR_TOLERANCES"]
+
+#: The fixed-step schemes of the default grid: release 0.1.0's three.  Fixed
+#: because ``dynamics.SCHEMES`` grows with every registered scheme (the
+#: embedded pairs among them), and the default grid should not.
+FIXED_SCHEMES = ("euler", "rk4", "rk4_projected")
+#: The embedded pairs the default study runs with adaptive steps.
+ADAPTIVE_SCHEMES = ("heun_euler", "bogacki_shampine")
+#: Default error tolerances of the adaptive runs, in bead radii (the largest
+#: local error estimate of one step, as :class:`~openmm_hshake.VariableHSHAKEIntegrator`).
+ERROR_TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-5)
 
 
 def integrate(x0, force_fn, mobility, constraints, t_end, n_steps, scheme, solver,
@@ -371,6 +397,104 @@ def _run(problem, scheme, solver, dt, tolerance, t_end, sample_times, max_iterat
     return frames, stats
 
 
+def _run_adaptive(problem, scheme, solver, error_tolerance, tolerance, sample_times,
+                  max_iterations, time_limit=None, max_timestep=math.inf):
+    """One adaptive run (:func:`dynamics.adaptive_step`) from t = 0 through the sample times.
+
+    The step is chosen by the embedded pair's error estimate; the step before
+    each sample time is trimmed to land on it (as
+    :meth:`~openmm_hshake.VariableHSHAKEIntegrator.stepTo`), and after an
+    accepted trimmed step the controller goes on from the untrimmed step.
+    The first step is the integrator's: the time to move a bead by
+    0.1 · ``error_tolerance`` · a at the initial velocities, at most half the
+    stable-step estimate.  Returns (frames at the sample times, statistics).
+    """
+    targets = [float(t) * problem.time_factor for t in sample_times]
+    x = np.array(problem.x0, dtype=np.float64)
+    mobility, constraints = problem.mobility, problem.constraints
+    kw = dict(scheme=scheme, solver=solver, tolerance=tolerance,
+              max_iterations=max_iterations, max_timestep=max_timestep)
+    n_forces = 0
+
+    def force_fn(y):
+        nonlocal n_forces
+        n_forces += 1
+        return problem.force_fn(y)
+
+    def first_step(f0):  # as VariableHSHAKEIntegrator chooses it
+        est = dynamics.estimate_stable_timestep(x, force_fn, mobility, scheme,
+                                                max_iterations=10)
+        return min(dynamics.first_adaptive_step(x, f0, mobility, error_tolerance,
+                                                est.timestep), max_timestep, targets[-1])
+
+    # untimed: one step (numba compilation of the projected stages)
+    f0 = problem.force_fn(x)
+    dynamics.adaptive_step(x, problem.force_fn, mobility, constraints, first_step(f0),
+                           error_tolerance, forces0=f0, **kw)
+    n_forces = 0
+    frames = np.empty((len(targets), *x.shape))
+    nit = nit_max = products = steps = rejections = 0
+    calls = {"apply": 0, "pair_blocks": 0, "matrix": 0, "stage_one_sweep": 0}
+    residual, taken_steps, longest, reasons = 0.0, [], 0.0, {}
+    start = time.perf_counter()
+    forces0 = force_fn(x)
+    dt_next = first_step(forces0)
+    t = 0.0
+    for j, target in enumerate(targets):
+        while t < target:
+            remaining = target - t
+            trimmed = remaining < dt_next
+            x, rep, dt_new, _ = dynamics.adaptive_step(
+                x, force_fn, mobility, constraints, remaining if trimmed else dt_next,
+                error_tolerance, forces0=forces0, **kw)
+            t += rep.timestep
+            if math.isclose(t, target, rel_tol=1e-12):
+                t = target
+            if trimmed and rep.rejections == 0:
+                dt_new = max(dt_new, dt_next)  # the trim says nothing about the error
+            dt_next = dt_new
+            steps += 1
+            rejections += rep.rejections
+            for reason in rep.substep_reasons:
+                reasons[reason] = reasons.get(reason, 0) + 1
+            longest = max(longest, rep.timestep)
+            if not (trimmed and rep.rejections == 0):
+                taken_steps.append(rep.timestep)
+            nit += rep.solve.nit
+            nit_max = max(nit_max, rep.solve.nit)
+            products += rep.n_mobility_products
+            for key in calls:
+                calls[key] += rep.kernel_calls.get(key, 0)
+            residual = max(residual, rep.solve.residual)
+            if not np.isfinite(x).all():
+                raise FloatingPointError("non-finite positions")
+            forces0 = force_fn(x)
+            if time_limit is not None and steps % 16 == 0 \
+                    and time.perf_counter() - start > time_limit:
+                tf = problem.time_factor
+                raise _RunAborted(f"aborted after {steps} steps at t = {t / tf:.4g} of "
+                                  f"{targets[-1] / tf:.4g}: over the time limit of "
+                                  f"{time_limit:g} s")
+        frames[j] = x
+    wall = time.perf_counter() - start
+    n_forces -= 1  # the forces at the end position are not needed
+    if not taken_steps:  # every step was trimmed to a sample time
+        taken_steps = [targets[-1] / steps]
+    tf = problem.time_factor
+    stats = {"n_steps": steps, "wall_time_s": wall, "timestep": targets[-1] / steps / tf,
+             "rejections": rejections, "mean_timestep": targets[-1] / steps / tf,
+             "min_timestep": min(taken_steps) / tf, "max_timestep": longest / tf,
+             "force_evaluations_total": n_forces,
+             "rejection_reasons": ";".join(f"{k}:{v}" for k, v in sorted(reasons.items())),
+             "iterations_per_step": nit / steps, "max_iterations_step": nit_max,
+             "mobility_products_per_step": products / steps,
+             "force_evaluations_per_step": n_forces / steps,
+             "max_residual": residual}
+    for key, value in calls.items():
+        stats[f"{key}_per_step"] = value / steps
+    return frames, stats
+
+
 def _rms(a, b, scale):
     """RMS over beads of |r_a − r_b| per frame, in units of ``scale``."""
     d = a - b
@@ -505,10 +629,28 @@ class ErrorStudy:
     and ``resolved`` (error above :attr:`resolution`) and
     ``pareto`` (on the error-vs-wall-time front).  Times are in the problem's
     time unit (seconds for the OpenMM scenes).
+
+    Adaptive runs (:func:`error_vs_time`'s ``error_tolerances``) are rows
+    like the others, told apart by ``mode`` (``"fixed"`` or
+    ``"adaptive"``) and ``error_tolerance`` (bead radii; NaN for fixed
+    steps).  For them ``timestep`` is the mean step t_end / ``n_steps``,
+    ``n_steps`` the accepted steps, ``rejections`` the refused tries,
+    ``min_timestep`` / ``max_timestep`` the shortest accepted step that was
+    not trimmed to land on a sample time / the longest accepted step,
+    ``force_evaluations_per_step`` counts every force evaluation of the run
+    (refused tries and the first-step estimate included) per accepted step,
+    and the other per-step counts are those of the accepted tries.  For
+    fixed rows ``rejections`` is 0 and the three step columns are δt.
+    ``rejection_reasons`` (adaptive rows) counts the accepted steps that had
+    refused tries, per reason (``"error_estimate:9;ConvergenceError:2"``;
+    the reasons of :attr:`~openmm_hshake.results.StepReport.substep_reasons`).
+    ``force_evaluations_total`` is the run's number of force evaluations.
     """
 
     _BASE = ["scene", "scheme", "solver", "timestep", "tolerance", "n_steps", "t_end",
-             "status"]
+             "status", "mode", "error_tolerance"]
+    _STEPS = ["rejections", "rejection_reasons", "mean_timestep", "min_timestep",
+              "max_timestep", "force_evaluations_total"]
     _COST = ["wall_time_s", "wall_per_sim_time", "wall_per_step_ms",
              "force_evaluations_per_step", "mobility_products_per_step", "apply_per_step",
              "pair_blocks_per_step", "matrix_per_step", "stage_one_sweep_per_step",
@@ -522,6 +664,17 @@ class ErrorStudy:
         self.reference = reference
         self.sample_times = np.asarray(sample_times, dtype=float)
         self.metadata = metadata
+        for r in self.rows:  # studies written before the adaptive runs
+            if r.get("mode") in (None, ""):
+                r["mode"] = "fixed"
+            if r["mode"] == "fixed":
+                r.setdefault("error_tolerance", float("nan"))
+                r.setdefault("rejections", 0)
+                r.setdefault("rejection_reasons", "")
+                for c in ("mean_timestep", "min_timestep", "max_timestep"):
+                    r.setdefault(c, r["timestep"])
+                per_step = r.get("force_evaluations_per_step", float("nan"))
+                r.setdefault("force_evaluations_total", per_step * r["n_steps"])
         self._mark()
 
     # -- derived columns ------------------------------------------------------
@@ -534,7 +687,7 @@ class ErrorStudy:
         return (self._BASE + ["rms_error", "rms_error_max"] + self.sample_columns
                 + ["observable_name", "observable", "observable_reference",
                    "observable_error", "observable_error_max"]
-                + self._COST + ["resolved", "pareto"])
+                + self._COST + self._STEPS + ["resolved", "pareto"])
 
     @property
     def resolution(self):
@@ -569,8 +722,21 @@ class ErrorStudy:
         """Boolean mask over :attr:`rows`: the non-dominated (cost, error) points."""
         return pareto_mask(self.column(cost), self.column(error))
 
+    @property
+    def fixed_rows(self):
+        """The rows of fixed-step runs."""
+        return [r for r in self.rows if r.get("mode", "fixed") == "fixed"]
+
+    @property
+    def adaptive_rows(self):
+        """The rows of adaptive runs."""
+        return [r for r in self.rows if r.get("mode") == "adaptive"]
+
     def orders(self, error="rms_error", resolved_only=True):
-        """Observed order of every (scheme, solver, tolerance) run at ≥ 2 time steps.
+        """Observed order of every fixed-step (scheme, solver, tolerance) at ≥ 2 time steps.
+
+        Adaptive runs have no single δt and are left out; see
+        :meth:`tolerance_slopes`.
 
         Parameters
         ----------
@@ -588,7 +754,7 @@ class ErrorStudy:
             "timesteps": [...], "errors": [...], "n_fitted": int}}``.
         """
         groups = {}
-        for r in self.rows:
+        for r in self.fixed_rows:
             groups.setdefault((r["scheme"], r["solver"], r["tolerance"]), []).append(r)
         out = {}
         for key, rows in groups.items():
@@ -614,6 +780,48 @@ class ErrorStudy:
                         "errors": errs.tolist(), "n_fitted": int(use.sum())}
         return out
 
+    def tolerance_slopes(self, error="rms_error", resolved_only=True):
+        """How the error of each adaptive (scheme, solver, tolerance) follows its error tolerance.
+
+        The least-squares slope of log error against log ``error_tolerance``
+        (NaN with fewer than 2 usable points), and the slopes between
+        consecutive error tolerances.  For an embedded pair of orders p(q)
+        that advances the order-p solution, the estimate controls a local
+        error of order q + 1 while the step's true error is of order p + 1,
+        so the global error scales as roughly tol^(p/(q+1)): 1 for
+        Heun–Euler (2(1)), 1 for Bogacki–Shampine (3(2)), in the asymptotic
+        range; the measured slope shows whether the controller is there.
+
+        Returns
+        -------
+        dict
+            ``{(scheme, solver, tolerance): {"slope", "successive",
+            "error_tolerances", "errors", "n_steps", "n_fitted"}}``.
+        """
+        groups = {}
+        for r in self.adaptive_rows:
+            groups.setdefault((r["scheme"], r["solver"], r["tolerance"]), []).append(r)
+        out = {}
+        for key, rows in groups.items():
+            rows = sorted(rows, key=lambda r: r["error_tolerance"])
+            if len({r["error_tolerance"] for r in rows}) < 2:
+                continue
+            tols = np.array([r["error_tolerance"] for r in rows], dtype=float)
+            errs = np.array([r[error] for r in rows], dtype=float)
+            good = np.isfinite(errs) & (errs > 0)
+            succ = [float(np.log(errs[b] / errs[b - 1]) / np.log(tols[b] / tols[b - 1]))
+                    if good[b] and good[b - 1] else float("nan") for b in range(1, len(rows))]
+            use = good.copy()
+            if resolved_only and error == "rms_error":
+                use &= np.array([r["resolved"] for r in rows])
+            slope = float("nan")
+            if use.sum() >= 2:
+                slope = float(np.polyfit(np.log(tols[use]), np.log(errs[use]), 1)[0])
+            out[key] = {"slope": slope, "successive": succ, "error_tolerances": tols.tolist(),
+                        "errors": errs.tolist(), "n_steps": [r["n_steps"] for r in rows],
+                        "n_fitted": int(use.sum())}
+        return out
+
     # -- output ---------------------------------------------------------------
     def to_csv(self, path):
         """Write the rows as CSV (header = :attr:`columns`)."""
@@ -629,10 +837,12 @@ class ErrorStudy:
     def as_dict(self):
         orders = [{"scheme": k[0], "solver": k[1], "tolerance": k[2], **v}
                   for k, v in self.orders().items()]
+        slopes = [{"scheme": k[0], "solver": k[1], "tolerance": k[2], **v}
+                  for k, v in self.tolerance_slopes().items()]
         return {"scene": self.problem_name, "observable": self.observable_name,
                 "time_unit": self.time_unit, "sample_times": self.sample_times.tolist(),
                 "resolution_D": self.resolution, "reference": self.reference.as_dict(),
-                "metadata": self.metadata, "orders": orders,
+                "metadata": self.metadata, "orders": orders, "tolerance_slopes": slopes,
                 "rows": [{c: r.get(c) for c in self.columns} for r in self.rows]}
 
     @classmethod
@@ -652,7 +862,7 @@ class ErrorStudy:
         problem = Problem(data["scene"], data["metadata"].get("description", ""), None, None,
                           None, None, time_unit=data["time_unit"],
                           observable_name=data["observable"])
-        rows = [{k: (float("nan") if v is None and k not in ("status",) else v)
+        rows = [{k: (float("nan") if v is None and k not in ("status", "mode") else v)
                  for k, v in row.items()} for row in data["rows"]]
         return cls(problem, rows, ref, data["sample_times"], data["metadata"])
 
@@ -662,33 +872,54 @@ class ErrorStudy:
         return path
 
     def table(self):
-        """A plain-text table of the rows."""
-        head = (f"{'scheme':14s} {'solver':18s} {'dt':>9s} {'tol':>7s} {'RMS err/D':>10s} "
-                f"{'obs err':>9s} {'wall s':>8s} {'ms/step':>8s} {'prod/st':>7s} "
-                f"{'it/st':>6s} {'front':>5s}")
+        """A plain-text table of the rows (adaptive rows: ``dt`` is the mean step)."""
+        head = (f"{'scheme':16s} {'solver':18s} {'mode':8s} {'err tol':>7s} {'dt':>9s} "
+                f"{'tol':>7s} {'steps':>6s} {'rej':>5s} {'RMS err/D':>10s} {'obs err':>9s} "
+                f"{'wall s':>8s} {'ms/step':>8s} {'prod/st':>7s} {'it/st':>6s} "
+                f"{'front':>5s}")
         lines = [head, "-" * len(head)]
         for r in self.rows:
+            adaptive = r.get("mode") == "adaptive"
+            etol = f"{r['error_tolerance']:7.0e}" if adaptive else f"{'-':>7s}"
+            lead = (f"{r['scheme']:16s} {r['solver']:18s} {r.get('mode', 'fixed'):8s} {etol} "
+                    f"{_fmt(r['timestep'], '9.3g')} {r['tolerance']:7.0e} ")
             if r["status"] != "ok":
-                lines.append(f"{r['scheme']:14s} {r['solver']:18s} {r['timestep']:9.3g} "
-                             f"{r['tolerance']:7.0e} {r['status']}")
+                lines.append(lead + r["status"])
                 continue
             lines.append(
-                f"{r['scheme']:14s} {r['solver']:18s} {r['timestep']:9.3g} "
-                f"{r['tolerance']:7.0e} {_fmt(r['rms_error'], '10.3e')} "
+                lead + f"{r['n_steps']:6d} {int(r.get('rejections', 0)):5d} "
+                f"{_fmt(r['rms_error'], '10.3e')} "
                 f"{_fmt(r['observable_error'], '9.2e')} {r['wall_time_s']:8.3f} "
                 f"{r['wall_per_step_ms']:8.3f} {r['mobility_products_per_step']:7.1f} "
                 f"{r['iterations_per_step']:6.2f} {'*' if r['pareto'] else '':>5s}")
         return "\n".join(lines)
 
     def orders_table(self):
-        lines = [f"{'scheme':14s} {'solver':18s} {'tol':>7s} {'order':>6s}  successive"]
+        """Observed orders of the fixed-step runs."""
+        lines = [f"{'scheme':16s} {'solver':18s} {'tol':>7s} {'order':>6s}  successive"]
         for (scheme, solver, tol), v in self.orders().items():
-            lines.append(f"{scheme:14s} {solver:18s} {tol:7.0e} {_fmt(v['order'], '6.2f')}  "
+            lines.append(f"{scheme:16s} {solver:18s} {tol:7.0e} {_fmt(v['order'], '6.2f')}  "
                          + " ".join(_fmt(s, "5.2f") for s in v["successive"]))
         return "\n".join(lines)
 
+    def tolerance_slopes_table(self):
+        """Slopes of log error against log error tolerance of the adaptive runs."""
+        lines = [f"{'scheme':16s} {'solver':18s} {'tol':>7s} {'slope':>6s}  successive"
+                 "   (steps)"]
+        for (scheme, solver, tol), v in self.tolerance_slopes().items():
+            lines.append(f"{scheme:16s} {solver:18s} {tol:7.0e} {_fmt(v['slope'], '6.2f')}  "
+                         + " ".join(_fmt(s, "5.2f") for s in v["successive"])
+                         + "   (" + " ".join(str(n) for n in v["n_steps"]) + ")")
+        return "\n".join(lines)
+
     def plot(self, path, title=None):
-        """Log–log PNG: error against wall time (Pareto front marked), and against δt."""
+        """Log–log PNG: error against wall time (Pareto front marked), and against δt.
+
+        Fixed-step runs are solid lines (colour: scheme, marker: solver);
+        adaptive runs are dashed lines with star-like markers in their own
+        colours, each point labelled with its error tolerance, and sit at
+        their mean step in the δt panel.
+        """
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
         from matplotlib.ticker import NullFormatter
@@ -696,13 +927,14 @@ class ErrorStudy:
         fig = Figure(figsize=(13, 6.2), layout="constrained")
         FigureCanvasAgg(fig)
         ax1, ax2 = fig.subplots(1, 2)
-        schemes = sorted({r["scheme"] for r in self.rows})
+        fixed_rows = self.fixed_rows
+        schemes = sorted({r["scheme"] for r in fixed_rows})
         solvers = sorted({r["solver"] for r in self.rows})
         colours = dict(zip(schemes, ["tab:blue", "tab:orange", "tab:green", "tab:red",
                                      "tab:purple"], strict=False))
         markers = dict(zip(solvers, "osD^vP<>", strict=False))
         main_tol = self.metadata.get("main_tolerance")
-        ok = [r for r in self.rows if r["status"] == "ok" and r["rms_error"] > 0
+        ok = [r for r in fixed_rows if r["status"] == "ok" and r["rms_error"] > 0
               and np.isfinite(r["rms_error"])]
         for scheme in schemes:
             for solver in solvers:
@@ -728,6 +960,9 @@ class ErrorStudy:
                         ax1.annotate(f"{r['tolerance']:.0e}", (r["wall_time_s"], r["rms_error"]),
                                      xytext=(4, 3), textcoords="offset points", fontsize=5,
                                      color=colours[scheme])
+        self._plot_adaptive(ax1, ax2, solvers)
+        ok = [r for r in self.rows if r["status"] == "ok" and r["rms_error"] > 0
+              and np.isfinite(r["rms_error"])]
         front = sorted([r for r in ok if r["pareto"]], key=lambda r: r["wall_time_s"])
         if front:
             ax1.step([r["wall_time_s"] for r in front], [r["rms_error"] for r in front],
@@ -744,15 +979,44 @@ class ErrorStudy:
             ax.grid(True, which="major", alpha=0.3)
             ax.set_ylabel("RMS bead-position error at t_end (D)")
         ax1.set_xlabel("wall-clock time of the run (s)")
-        ax2.set_xlabel(f"time step δt ({self.time_unit})")
+        ax2.set_xlabel(f"time step δt ({self.time_unit}; adaptive runs: mean step)")
         fig.legend(*ax1.get_legend_handles_labels(), loc="outside lower center", ncol=6,
                    fontsize="x-small")
-        ax1.set_title(title or f"{self.problem_name}: error against run time "
-                      f"(open markers: other tolerances)", fontsize="medium")
+        ax1.set_title(title or f"{self.problem_name}: error against run time\n(open markers: "
+                      "other tolerances; dashed: adaptive, labelled with the error tolerance "
+                      "in bead radii)", fontsize="medium")
         ax2.set_title(f"error against δt (tolerance {main_tol:g}); dotted: reference "
                       "resolution", fontsize="medium")
         fig.savefig(path, dpi=110)
         return path
+
+    _ADAPTIVE_STYLE = (("tab:brown", "*"), ("tab:pink", "P"), ("tab:olive", "X"),
+                       ("tab:cyan", "p"), ("tab:gray", "h"))
+
+    def _plot_adaptive(self, ax1, ax2, solvers):
+        """The adaptive runs: one dashed line per (scheme, solver, tolerance)."""
+        ok = [r for r in self.adaptive_rows if r["status"] == "ok" and r["rms_error"] > 0
+              and np.isfinite(r["rms_error"])]
+        keys = sorted({(r["scheme"], r["solver"], r["tolerance"]) for r in ok})
+        styles = {}
+        for scheme, solver, _ in keys:
+            styles.setdefault((scheme, solver),
+                              self._ADAPTIVE_STYLE[len(styles) % len(self._ADAPTIVE_STYLE)])
+        for scheme, solver, tol in keys:
+            pts = sorted([r for r in ok if (r["scheme"], r["solver"], r["tolerance"])
+                          == (scheme, solver, tol)], key=lambda r: -r["error_tolerance"])
+            colour, marker = styles[(scheme, solver)]
+            style = dict(color=colour, marker=marker, ms=9, lw=1.2, ls="--")
+            label = f"{scheme} + {solver}, adaptive"
+            if len({k[2] for k in keys if k[:2] == (scheme, solver)}) > 1:
+                label += f" (tol {tol:.0e})"
+            ax1.plot([r["wall_time_s"] for r in pts], [r["rms_error"] for r in pts],
+                     label=label, **style)
+            ax2.plot([r["mean_timestep"] for r in pts], [r["rms_error"] for r in pts], **style)
+            for r in pts:
+                ax1.annotate(f"{r['error_tolerance']:.0e}", (r["wall_time_s"], r["rms_error"]),
+                             xytext=(5, -8), textcoords="offset points", fontsize=6,
+                             color=colour)
 
 
 def _machine():
@@ -775,15 +1039,22 @@ def _machine():
     return info
 
 
-def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hshake",),
+def error_vs_time(scene, schemes=FIXED_SCHEMES, timesteps=None, solvers=("hshake",),
                   tolerances=(1e-10,), t_end=None, sample_times=None, reference=None,
                   tolerance_timesteps=None, repeats=1, max_iterations=1000, time_limit=None,
-                  openmm_platform="Reference", scene_kwargs=None, progress=None):
+                  openmm_platform="Reference", scene_kwargs=None, progress=None,
+                  error_tolerances=ERROR_TOLERANCES, adaptive_schemes=ADAPTIVE_SCHEMES,
+                  max_timestep=None):
     """Error against run time for every (scheme, solver, δt, tolerance) of a grid.
 
     Every run starts from the scene's initial positions and integrates to
     ``t_end`` with :func:`openmm_hshake.dynamics.step`; its bead positions
-    at ``sample_times`` are compared with a converged reference run.
+    at ``sample_times`` are compared with a converged reference run.  The
+    adaptive runs — every (adaptive scheme, solver, error tolerance), at the
+    main constraint tolerance — integrate the same problem with
+    :func:`openmm_hshake.dynamics.adaptive_step` (the core of
+    :class:`~openmm_hshake.VariableHSHAKEIntegrator`), landing exactly on
+    the sample times, and join the same rows (``mode = "adaptive"``).
 
     Parameters
     ----------
@@ -791,7 +1062,9 @@ def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hsh
         A scene name (:data:`openmm_hshake.studies.scenes.SCENES` or :data:`PROBLEMS`),
         a :class:`~openmm_hshake.studies.scenes.SceneSetup` or a :class:`Problem`.
     schemes : sequence of str
-        Of :data:`openmm_hshake.dynamics.SCHEMES`.
+        Fixed-step schemes, of :data:`openmm_hshake.dynamics.SCHEMES`.
+        Default :data:`FIXED_SCHEMES` (``euler``, ``rk4``, ``rk4_projected``);
+        the embedded pairs can run here with fixed steps too.
     timesteps : sequence of float
         Time steps in the problem's time unit (seconds for the OpenMM
         scenes); ``t_end`` and the sample times must be integer multiples of
@@ -826,6 +1099,17 @@ def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hsh
         Passed to the scene function when ``scene`` is a name.
     progress : callable, optional
         Called with one line of text per finished run.
+    error_tolerances : sequence of float
+        Error tolerances of the adaptive runs, in bead radii (the largest
+        local error estimate of one step, ``VariableHSHAKEIntegrator``'s
+        ``error_tolerance``); default :data:`ERROR_TOLERANCES` (1e-2 … 1e-5).
+        Empty: no adaptive runs.
+    adaptive_schemes : sequence of str
+        Embedded pairs for the adaptive runs (``get_scheme(name).adaptive``);
+        default :data:`ADAPTIVE_SCHEMES`.  Empty: no adaptive runs.
+    max_timestep : float, optional
+        Upper bound on an adaptive step, in the problem's time unit
+        (``VariableHSHAKEIntegrator``'s ``max_step_size``); default none.
 
     Returns
     -------
@@ -836,7 +1120,9 @@ def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hsh
     The wall time covers the OpenMM force evaluations, mobility products,
     constraint solves and Python overhead of the step loop; see the module
     docstring.  Failed runs (a solver that does not converge, a singular
-    geometry) are kept with their ``status`` and NaN errors.
+    geometry) are kept with their ``status`` and NaN errors.  The adaptive
+    runs use no stability check (energy, displacement), as the fixed-step
+    runs; their step sizes come from the error estimate alone.
     """
     problem = make_problem(scene, openmm_platform, **(scene_kwargs or {}))
     schemes = list(schemes)
@@ -844,6 +1130,18 @@ def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hsh
     for s in schemes:
         if s not in dynamics.SCHEMES:
             raise ValueError(f"unknown scheme {s!r}; choose from {dynamics.SCHEMES}")
+    error_tolerances = sorted((float(e) for e in error_tolerances), reverse=True)
+    adaptive_schemes = list(adaptive_schemes) if error_tolerances else []
+    if not adaptive_schemes:
+        error_tolerances = []
+    adaptive_names = [n for n in dynamics.SCHEMES if dynamics.get_scheme(n).adaptive]
+    for s in adaptive_schemes:
+        if s not in adaptive_names:
+            raise ValueError(f"scheme {s!r} has no embedded error estimate; adaptive runs "
+                             f"need one of {adaptive_names}")
+    for e in error_tolerances:
+        if not (math.isfinite(e) and e > 0):
+            raise ValueError(f"error tolerances must be positive numbers of bead radii, got {e!r}")
     from ..constraints.solvers import SOLVERS
     for s in solvers:
         if s not in SOLVERS:
@@ -901,15 +1199,14 @@ def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hsh
                 math.isclose(dt, t, rel_tol=1e-9) for t in tol_dts)]
     rows = []
     scale = problem.length_scale
-    for scheme, solver, dt, tol in grid:
-        row = {"scene": problem.name, "scheme": scheme, "solver": solver, "timestep": dt,
-               "tolerance": tol, "n_steps": _steps(t_end, dt), "t_end": t_end,
-               "observable_name": problem.observable_name}
+    tmax = math.inf if max_timestep is None else float(max_timestep) * problem.time_factor
+
+    def finish(row, runner, label):
+        """Run ``runner`` (``repeats`` times), fill ``row`` and report one line."""
         walls = []
         try:
             for rep in range(max(1, int(repeats))):
-                frames, stats = _run(problem, scheme, solver, dt, tol, t_end, sample_times,
-                                     max_iterations, time_limit)
+                frames, stats = runner()
                 walls.append(stats["wall_time_s"])
                 if rep == 0:
                     first = frames
@@ -942,16 +1239,50 @@ def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hsh
                 row["observable"] = row["observable_error"] = float("nan")
                 row["observable_error_max"] = float("nan")
             row["observable_reference"] = float(reference.observable[-1])
-            say(f"{scheme:13s} {solver:17s} dt={dt:<9.3g} tol={tol:<7.0e} "
-                f"err={row['rms_error']:.3e} D  wall={row['wall_time_s']:.2f} s")
+            say(f"{label} err={row['rms_error']:.3e} D  wall={row['wall_time_s']:.2f} s")
         else:
             for c in ["rms_error", "rms_error_max", "observable", "observable_error",
                       "observable_error_max", *ErrorStudy._COST,
+                      *[c for c in ErrorStudy._STEPS if c not in row
+                        and c != "rejection_reasons"],
                       *[f"rms_error_at_{t:.6g}" for t in sample_times]]:
                 row[c] = float("nan")
+            row.setdefault("rejection_reasons", "")
             row["observable_reference"] = float(reference.observable[-1])
-            say(f"{scheme:13s} {solver:17s} dt={dt:<9.3g} tol={tol:<7.0e} {status}")
+            say(f"{label} {status}")
         rows.append(row)
+
+    for scheme, solver, dt, tol in grid:
+        n = _steps(t_end, dt)
+        row = {"scene": problem.name, "scheme": scheme, "solver": solver, "timestep": dt,
+               "tolerance": tol, "n_steps": n, "t_end": t_end,
+               "observable_name": problem.observable_name, "mode": "fixed",
+               "error_tolerance": float("nan"), "rejections": 0, "rejection_reasons": "",
+               "mean_timestep": dt,
+               "min_timestep": dt, "max_timestep": dt}
+
+        def fixed(scheme=scheme, solver=solver, dt=dt, tol=tol, n=n):
+            frames, stats = _run(problem, scheme, solver, dt, tol, t_end, sample_times,
+                                 max_iterations, time_limit)
+            stats["force_evaluations_total"] = stats["force_evaluations_per_step"] * n
+            return frames, stats
+
+        finish(row, fixed, f"{scheme:16s} {solver:17s} dt={dt:<9.3g} tol={tol:<7.0e}")
+    for scheme in adaptive_schemes:
+        for solver in solvers:
+            for etol in error_tolerances:
+                row = {"scene": problem.name, "scheme": scheme, "solver": solver,
+                       "timestep": float("nan"), "tolerance": main_tol,
+                       "n_steps": float("nan"), "t_end": t_end,
+                       "observable_name": problem.observable_name, "mode": "adaptive",
+                       "error_tolerance": etol}
+
+                def adaptive(scheme=scheme, solver=solver, etol=etol):
+                    return _run_adaptive(problem, scheme, solver, etol, main_tol,
+                                         sample_times, max_iterations, time_limit, tmax)
+
+                finish(row, adaptive, f"{scheme:16s} {solver:17s} adaptive "
+                       f"err tol={etol:<7.0e} tol={main_tol:<7.0e}")
     metadata = {"machine": _machine(), "force_backend": problem.force_backend,
                 "mobility": type(problem.mobility).__name__,
                 "kernel_platform": problem.mobility.platform,
@@ -960,5 +1291,9 @@ def error_vs_time(scene, schemes=dynamics.SCHEMES, timesteps=None, solvers=("hsh
                 "length_scale": problem.length_scale,
                 "position_magnitude_D": float(np.abs(problem.x0).max() / scale),
                 "description": problem.description,
+                "fixed_schemes": schemes, "adaptive_schemes": adaptive_schemes,
+                "error_tolerances": error_tolerances,
+                "error_tolerance_unit": "bead radii (largest local error estimate of a step)",
+                "max_timestep": None if max_timestep is None else float(max_timestep),
                 "timing": "median of `repeats` runs of the step loop (time.perf_counter)"}
     return ErrorStudy(problem, rows, reference, sample_times, metadata)

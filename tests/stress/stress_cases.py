@@ -542,8 +542,13 @@ def openmm_context(problem, dt, platform="Reference", **integrator_kw):
 
     Distance constraints go to ``System.addConstraint``, angles and torsions
     to the carrier forces; the constant forces to a CustomExternalForce.
-    ``dt`` in ps.  Returns (context, integrator).
+    ``dt`` in ps.  Returns (context, integrator).  The integrator runs as
+    release 0.1.0 did (no sub-steps, no energy or displacement checks) unless
+    ``integrator_kw`` asks otherwise: these cases test how a raw step fails.
     """
+    for key, value in (("step_halving", 0), ("energy_tolerance", None),
+                       ("displacement_limit", None)):
+        integrator_kw.setdefault(key, value)
     import openmm as mm
 
     from openmm_hshake.constraints import add_angle_constraint, add_torsion_constraint

@@ -15,7 +15,9 @@ from openmm_hshake import dynamics
 from openmm_hshake.errors import ConvergenceError, NonFiniteForceError
 from openmm_hshake.integrator import HSHAKEIntegrator
 
-pytestmark = pytest.mark.stress
+pytestmark = [pytest.mark.stress,
+              # sub-steps are what these tests provoke; the warning that says so is expected
+              pytest.mark.filterwarnings("ignore::openmm_hshake.errors.TimestepWarning")]
 
 HARD = sc.stokes_dt(2.0)  # 2 D per step: fails at full δt, fine at δt/2
 EASY = sc.stokes_dt(0.1)
@@ -46,11 +48,13 @@ def test_convergence_failure_keeps_the_last_good_state(platform, solver):
     assert problem.constraints.residuals(x).max() < problem.tolerance
 
 
-def test_step_halving_is_off_by_default():
+def test_step_halving_is_on_by_default_and_off_raises():
+    from openmm_hshake.openmm.integrator import DEFAULT_STEP_HALVING
+
     problem = sc.random_force_chain()
     integrator = HSHAKEIntegrator(HARD, problem.mobility)
-    assert integrator._init_args()["step_halving"] == 0
-    context, integrator = sc.openmm_context(problem, HARD)
+    assert integrator._init_args()["step_halving"] == DEFAULT_STEP_HALVING == 20
+    context, integrator = sc.openmm_context(problem, HARD, step_halving=0)
     before = sc.context_state(context)
     with pytest.raises(ConvergenceError):
         integrator.step(1)

@@ -77,7 +77,7 @@ def test_integrator_coincident_lj_beads_raise_and_keep_the_state():
     """Beads on top of each other: infinite LJ force, NonFiniteForceError, state kept."""
     context, integrator, scene = _lj_context(0.25 * LIMIT)
     x = np.array(scene.positions.value_in_unit(u.nanometer))
-    x[4] = x[1]  # bead 0 of chain b onto bead 1 of chain a
+    x[4:] += x[1] - x[4]  # chain b moved rigidly: its bead 0 onto bead 1 of chain a
     context.setPositions(x)
     before = sc.context_state(context)
     with pytest.raises(NonFiniteForceError, match="non-finite force"):

@@ -12,7 +12,11 @@ import stress_cases as sc
 from openmm_hshake import dynamics
 from openmm_hshake.errors import HSHAKEError, WallPenetrationError
 
-pytestmark = pytest.mark.stress
+pytestmark = [pytest.mark.stress,
+              # sub-steps are what these tests provoke; the warning that says so is expected
+              pytest.mark.filterwarnings("ignore::openmm_hshake.errors.TimestepWarning"),
+              # and they push beads to the wall, closer than a radius
+              pytest.mark.filterwarnings("ignore::openmm_hshake.errors.WallOverlapWarning")]
 
 PAPER_DT = 1e-4 * sc.PS_PER_S  # Table IV: δt = 1e-4 s, RK4, χ = 1e-10
 

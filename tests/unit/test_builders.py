@@ -267,8 +267,9 @@ def test_chain_lennard_jones_exclusions_and_energy():
 def test_lennard_jones_only_among_lennard_jones_beads():
     scene = Scene(500.0)
     scene.add(rigid_dimer(D))
-    scene.add(chain(2, D, 1.4 * D, lennard_jones=dict(sigma=D, epsilon=1.0)))
-    scene.add(chain(2, D, 1.4 * D, lennard_jones=dict(sigma=D, epsilon=1.0)))
+    # all three at the origin on purpose: the positions are set below
+    scene.add(chain(2, D, 1.4 * D, lennard_jones=dict(sigma=D, epsilon=1.0)), allow_overlap=True)
+    scene.add(chain(2, D, 1.4 * D, lennard_jones=dict(sigma=D, epsilon=1.0)), allow_overlap=True)
     lj = [scene.system.getForce(k) for k in range(scene.system.getNumForces())
           if isinstance(scene.system.getForce(k), openmm.CustomNonbondedForce)][0]
     assert lj.getNumParticles() == 6
@@ -293,7 +294,7 @@ def test_lennard_jones_only_among_lennard_jones_beads():
 @pytest.mark.parametrize("n", [3, 4, 5, 8, 13, 21, 34, 50])
 def test_rigid_cluster_random(n, rng):
     x = random_cluster(rng, n, spacing=D)
-    p = rigid_cluster(x * u.nanometer, D_UM)
+    p = rigid_cluster(x * u.nanometer, D_UM, allow_overlap=True)  # beads 0.8 D apart
     cs = p.constraints
     assert len(cs) == 3 * n - 6
     assert p.analytical_properties["n_constraints"] == 3 * n - 6
@@ -332,10 +333,10 @@ def test_rigid_cluster_rejects_collinear_and_coincident():
 
 
 def test_rigid_cluster_of_50_beads_is_fast(rng):
-    rigid_cluster(random_cluster(rng, 6), 1.0)  # warm up the kernels (numba JIT)
+    rigid_cluster(random_cluster(rng, 6), 1.0, allow_overlap=True)  # warm up (numba JIT)
     x = random_cluster(rng, 50)
     t0 = time.perf_counter()
-    p = rigid_cluster(x, 1.0)
+    p = rigid_cluster(x, 1.0, allow_overlap=True)
     elapsed = time.perf_counter() - t0
     assert len(p.constraints) == 144
     assert elapsed < 1.0
@@ -343,7 +344,7 @@ def test_rigid_cluster_of_50_beads_is_fast(rng):
 
 def test_rigid_cluster_in_scene_rotated(rng):
     x = random_cluster(rng, 10, spacing=D)
-    p = rigid_cluster(x, D)
+    p = rigid_cluster(x, D, allow_overlap=True)
     scene = Scene(p.bead_radius)
     scene.add(p, center=(1e5, 2e5, 3e5), orientation=random_rotation(rng))
     pos = scene.positions.value_in_unit(u.nanometer)

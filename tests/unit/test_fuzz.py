@@ -248,7 +248,8 @@ def constraint_systems(draw, regular=False):
         if source == "cluster":
             pts = draw(rigid_point_sets(regular=regular))
             try:
-                particle = builders.rigid_cluster(pts, 2 * A, validate=False)
+                particle = builders.rigid_cluster(pts, 2 * A, validate=False,
+                                                  allow_overlap=True)
             except HSHAKEError:
                 assume(False)
             if regular:
@@ -728,7 +729,7 @@ def test_rigid_cluster_has_full_rank_and_holds(pts, shift):
     with np.printoptions(precision=17, floatmode="unique"):
         note(f"points = np.{pts!r}")
     try:
-        particle = builders.rigid_cluster(pts, 2 * A)
+        particle = builders.rigid_cluster(pts, 2 * A, allow_overlap=True)
     except HSHAKEError as exc:
         note(f"raised {type(exc).__name__}: {exc}")
         assert not _well_conditioned(pts), "a well-conditioned point set was rejected"

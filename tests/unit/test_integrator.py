@@ -57,12 +57,12 @@ def chain_system(n=5, height=3 * D, force=F_S, angle=True):
 
 
 def make_simulation(platform="Reference", n=5, wall=False, tolerance=1e-10, scheme="euler",
-                    solver="hshake", **kw):
+                    solver="hshake", integrator_options=None, **kw):
     system, topology, x = chain_system(n, **kw)
     mobility = RPYWall(RADIUS * u.nanometer, WATER) if wall else RPY(RADIUS * u.nanometer,
                                                                        WATER)
     integrator = HSHAKEIntegrator(0.01 * u.second, mobility, scheme=scheme, solver=solver,
-                                  tolerance=tolerance)
+                                  tolerance=tolerance, **(integrator_options or {}))
     sim = app.Simulation(topology, system, integrator, mm.Platform.getPlatformByName(platform))
     sim.context.setPositions(x * u.nanometer)
     return sim
@@ -263,12 +263,17 @@ def test_failed_step_keeps_last_good_state_nan_force():
 
 
 def test_failed_step_keeps_last_good_state_wall():
-    sim = make_simulation(wall=True, height=1.2 * RADIUS, angle=False)
-    sim.context.setParameter("fz", -3.0)  # drives the chain into the wall
-    before = _state(sim)
-    with pytest.raises(WallPenetrationError, match="bead"):
-        sim.step(1)
-    _assert_same_state(_state(sim), before)
+    # the force drives the chain into the wall: without sub-steps the step
+    # would cross it; with them (the default) the beads end inside the wall
+    # (closer than a radius), which strict mode refuses
+    for options in ({"step_halving": 0}, {"strict": True}):
+        sim = make_simulation(wall=True, height=1.2 * RADIUS, angle=False,
+                              integrator_options=options)
+        sim.context.setParameter("fz", -3.0)
+        before = _state(sim)
+        with pytest.raises(WallPenetrationError, match="bead"):
+            sim.step(1)
+        _assert_same_state(_state(sim), before)
 
 
 def test_impossible_constraint_set_is_rejected_before_the_first_step():

@@ -11,10 +11,13 @@
 import numpy as np
 import openmm as mm
 import pytest
+import openmm.unit as u
 
+from helpers import one_bead_context
 from openmm_hshake import dynamics, hshake
 from openmm_hshake.constraints import ConstraintSet, DistanceConstraint
-from openmm_hshake.errors import ConvergenceError, NonFinitePositionError, WallPenetrationError
+from openmm_hshake.errors import (ConvergenceError, NonFinitePositionError, TimestepWarning,
+                                  WallPenetrationError)
 from openmm_hshake.integrator import HSHAKEIntegrator
 from openmm_hshake.mobility import RPY, RPYWall
 
@@ -121,7 +124,7 @@ def test_interrupted_step_leaves_the_context_where_it_was(rng):
     assert context.getStepCount() == 0 and state.getTime()._value == 0.0
 
 
-def harmonic_context(ratio, energy_tolerance=0.0):
+def harmonic_context(ratio, energy_tolerance=0.0, **kw):
     """One free-draining bead in a harmonic well, Euler at μkδt = ``ratio``.
 
     x_{n+1} = (1 − μkδt) x_n: the energy falls for 0 < μkδt < 2 and rises above 2
@@ -131,21 +134,19 @@ def harmonic_context(ratio, energy_tolerance=0.0):
 
     mobility = FreeDraining(A, ETA)
     k, dt = 10.0, ratio / (10.0 * mobility.stokes_mobility)
-    system = mm.System()
-    system.addParticle(1.0)
-    well = mm.CustomExternalForce("0.5*k*(x^2+y^2+z^2)")
-    well.addGlobalParameter("k", k)
-    well.addParticle(0, [])
-    system.addForce(well)
-    integ = HSHAKEIntegrator(dt, mobility, energy_tolerance=energy_tolerance)
-    ctx = mm.Context(system, integ, mm.Platform.getPlatformByName("Reference"))
-    ctx.setPositions([[0.3, -0.2, 0.1]])
+    kw.setdefault("displacement_limit", None)  # the bead moves more than its radius
+    integ = HSHAKEIntegrator(dt, mobility, energy_tolerance=energy_tolerance, **kw)
+    ctx = one_bead_context("0.5*k*(x^2+y^2+z^2)", integ, (0.3, -0.2, 0.1), k=k)
     return ctx, integ
 
 
 def test_energy_check_passes_a_stable_step():
+    # μkδt = 1.9 is stable but zigzags (1 − μkδt = −0.9): the energy falls by
+    # only 1 − μkδt/2 = 0.05 of the work, which the integrator says once
     ctx, integ = harmonic_context(1.9)
-    integ.step(30)
+    with pytest.warns(TimestepWarning, match="only 0.05 of the work") as record:
+        integ.step(30)
+    assert len(record) == 1
     x = ctx.getState(getPositions=True).getPositions(asNumpy=True)._value
     np.testing.assert_allclose(x[0], np.array([0.3, -0.2, 0.1]) * (-0.9) ** 30, rtol=1e-10)
 
@@ -153,18 +154,45 @@ def test_energy_check_passes_a_stable_step():
 def test_energy_check_catches_the_unstable_step_and_rolls_it_back():
     from openmm_hshake.errors import EnergyIncreaseError
 
-    ctx, integ = harmonic_context(2.1)
-    integ.step(1)  # the offending step: |1 − μkδt| = 1.1, the energy rises by 21 %
-    with pytest.raises(EnergyIncreaseError) as err:
-        integ.step(1)  # its rise is seen with the next step's forces
+    # without sub-steps the offending step raises: |1 − μkδt| = 1.1, the
+    # energy would rise by 21 %; the Context stays at the state before it
+    ctx, integ = harmonic_context(2.1, step_halving=0)
+    with pytest.warns(TimestepWarning, match="exceeds the estimated stable euler step"):
+        with pytest.raises(EnergyIncreaseError) as err:
+            integ.step(1)
     state = ctx.getState(getPositions=True, getEnergy=True)
     np.testing.assert_array_equal(state.getPositions(asNumpy=True)._value[0], [0.3, -0.2, 0.1])
     assert ctx.getStepCount() == 0 and state.getTime()._value == 0.0
     e = err.value
     assert e.step == 0 and e.energy_after == pytest.approx(1.21 * e.energy_before, rel=1e-12)
-    # off by default: the same run goes on without complaint
-    ctx, integ = harmonic_context(2.1, energy_tolerance=None)
-    integ.step(3)
+    assert "step 0" in str(e) and "s" in str(e)
+
+
+def test_unstable_step_is_integrated_as_sub_steps_by_default():
+    # two Euler half steps at μkδt/2 = 1.05: x → (1 − 1.05)² x, the exact
+    # Euler result of the halves, and the time still advances by δt
+    ctx, integ = harmonic_context(2.1)
+    dt = integ.getStepSize()
+    with pytest.warns(TimestepWarning):
+        integ.step(1)
+    x = ctx.getState(getPositions=True).getPositions(asNumpy=True)._value[0]
+    np.testing.assert_allclose(x, np.array([0.3, -0.2, 0.1]) * 0.05 ** 2, rtol=1e-10)
+    report = integ.last_report
+    assert (report.n_substeps, report.halvings) == (2, 1)
+    assert report.substep_reasons == ("EnergyIncreaseError",)
+    assert report.timestep == pytest.approx(dt.value_in_unit(u.picosecond), rel=1e-15)
+    assert ctx.getState().getTime() == dt and integ.statistics.halved_steps == 1
+
+
+def test_energy_check_off_lets_the_unstable_run_go_on():
+    ctx, integ = harmonic_context(2.1, energy_tolerance=None, step_halving=0)
+    with pytest.warns(TimestepWarning):
+        integ.step(3)
+    x = ctx.getState(getPositions=True).getPositions(asNumpy=True)._value[0]
+    np.testing.assert_allclose(x, np.array([0.3, -0.2, 0.1]) * (-1.1) ** 3, rtol=1e-10)
+
+
+def test_energy_tolerance_is_restored():
     from openmm_hshake.integrator import restore_integrator
 
     ctx, integ = harmonic_context(2.1, energy_tolerance=0.5)
