@@ -405,9 +405,10 @@ def _run_adaptive(problem, scheme, solver, error_tolerance, tolerance, sample_ti
     each sample time is trimmed to land on it (as
     :meth:`~openmm_hshake.VariableHSHAKEIntegrator.stepTo`), and after an
     accepted trimmed step the controller goes on from the untrimmed step.
-    The first step is the integrator's: the time to move a bead by
-    0.1 · ``error_tolerance`` · a at the initial velocities, at most half the
-    stable-step estimate.  Returns (frames at the sample times, statistics).
+    The first step is the integrator's
+    (:func:`openmm_hshake.dynamics.first_adaptive_step`): the fastest bead
+    moves √``error_tolerance`` · a, at most half the stable-step estimate.
+    Returns (frames at the sample times, statistics).
     """
     targets = [float(t) * problem.time_factor for t in sample_times]
     x = np.array(problem.x0, dtype=np.float64)
