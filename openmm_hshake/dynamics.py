@@ -32,7 +32,6 @@ import numpy as np
 
 from . import units
 from .constraints import solvers
-from .constraints.model import DISTANCE
 from .errors import (ConstraintGeometryError, ConvergenceError, DisplacementLimitError,
                      EnergyIncreaseError, HSHAKEError, InstabilityError, NonFiniteForceError,
                      WallPenetrationError)
@@ -246,46 +245,27 @@ class StabilityCheck:
         work = float(fn @ np.sqrt(np.einsum("ij,ij->i", x, x)))
         allowed = self.energy_tolerance + 64.0 * self.roundoff * (abs(e0) + abs(e1) + work)
         if len(constraints) and tolerance > 0.0:
-            allowed += constraint_slack(x, forces, constraints, tolerance, fn)
+            allowed += constraint_slack(x, forces, constraints, tolerance)
         return allowed
 
 
-def constraint_slack(x, forces, constraints, tolerance, force_norms=None):
+def constraint_slack(x, forces, constraints, tolerance):
     """The energy change the constraint tolerance χ allows in one step.
 
-    A corrected position satisfies each constraint only to χ, so the beads
-    may sit off the exact manifold at either end of the step, and the forces
-    do work over that.  A distance constraint holds |r − d| ≤ χd/2, which
-    moves its beads along the bond only: χd(|F_i·e| + |F_j·e|) bounds the
-    work at both ends, e the bond direction.  An angle or torsion holds
-    |θ − α| ≤ χα, which moves a bead by up to πχℓ, ℓ the largest distance of
-    one of its beads from its first bead: 2πχℓ Σ|F| over its beads.
+    A corrected position satisfies each constraint k only to |σ_k| ≤ χ s_k
+    (s_k its scale: d² for a distance, α for an angle), so the beads may sit
+    off the exact manifold at either end of the step, and the forces do work
+    over that.  Closing a residual δσ along the constraint's gradient g_k
+    moves the beads by g_k δσ/|g_k|², so 2χ Σ_k s_k |F·g_k| / |g_k|² bounds
+    that work: only the force components that pull the constraint's beads
+    against each other count (zero for a rigid body under gravity).
     """
-    kinds, idx = constraints.kinds, constraints.indices
-    dist = np.flatnonzero(kinds == DISTANCE)
-    total = 0.0
-    if dist.size:
-        i, j = idx[dist, 0], idx[dist, 1]
-        e = x[j] - x[i]
-        e /= np.sqrt(np.einsum("ij,ij->i", e, e))[:, None]
-        along = np.abs(np.einsum("ij,ij->i", forces[i], e)) + np.abs(
-            np.einsum("ij,ij->i", forces[j], e))
-        total += tolerance * float(constraints.targets[dist] @ along)
-    rows = constraints.angular_rows
-    if rows.size:
-        if force_norms is None:
-            force_norms = np.sqrt(np.einsum("ij,ij->i", forces, forces))
-        sub = idx[rows]
-        first = x[sub[:, 0]]
-        span2 = 0.0
-        for s in range(1, sub.shape[1]):
-            used = sub[:, s] >= 0
-            if used.any():
-                d = x[sub[used, s]] - first[used]
-                span2 = max(span2, float(np.einsum("ij,ij->i", d, d).max()))
-        beads = np.unique(sub[sub >= 0])
-        total += 2.0 * math.pi * tolerance * math.sqrt(span2) * float(force_norms[beads].sum())
-    return total
+    grad = constraints.gradients(x)  # (l, 4, 3), padded slots zero
+    idx = constraints.indices
+    f = forces[np.where(idx >= 0, idx, 0)]  # (l, 4, 3)
+    pull = np.abs(np.einsum("ksj,ksj->k", f, grad))
+    norm2 = np.einsum("ksj,ksj->k", grad, grad)
+    return 2.0 * tolerance * float(np.sum(constraints.scales * pull / norm2))
 
 
 class KernelCounter:

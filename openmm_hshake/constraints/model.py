@@ -549,13 +549,6 @@ class ConstraintSet(Sequence):
         return particle_groups(self)
 
     @functools.cached_property
-    def angular_rows(self):
-        """Indices of the angle and torsion constraints (cached, read-only)."""
-        out = np.flatnonzero(self.kinds != DISTANCE)
-        out.setflags(write=False)
-        return out
-
-    @functools.cached_property
     def distance_weights(self):
         """1/d² for distance constraints, 0 for angles and torsions, (l,) read-only.
 
