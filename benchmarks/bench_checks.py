@@ -6,7 +6,9 @@ careless-input checks of positions) against the same integrator with all of
 them off (``energy_tolerance=None, displacement_limit=None, step_halving=0``),
 on the OpenMM platforms Reference and CPU.  Blocks of steps alternate between
 the two integrators, each on its own Context, so that both see the same
-machine load; the median per-step time of each and their ratio are printed.
+machine load; the median per-step time of each and their ratio are printed,
+in wall-clock and in process CPU time (less sensitive to other jobs on a
+shared machine).
 
     python benchmarks/bench_checks.py [--steps 200] [--repeat 7]
 """
@@ -41,18 +43,21 @@ def main():
     setup = scenes.make_scene("chain32", mobility="rpy", platform="cpu")
     for platform in ("Reference", "CPU"):
         (on, ctx_on), (off, ctx_off) = context(setup, platform), context(setup, platform, **OFF)
-        times = {"checks on": [], "checks off": []}
+        wall = {"checks on": [], "checks off": []}
+        cpu = {"checks on": [], "checks off": []}
         for _ in range(args.repeat):
             for name, integ in (("checks on", on), ("checks off", off)):
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.process_time()
                 integ.step(args.steps)
-                times[name].append((time.perf_counter() - start) / args.steps)
-        med = {k: float(np.median(v)) * 1e3 for k, v in times.items()}
-        print(f"chain32, OpenMM {platform}: checks on {med['checks on']:.3f} ms/step, "
-              f"off {med['checks off']:.3f} ms/step, ratio "
-              f"{med['checks on'] / med['checks off']:.3f} "
-              f"(median of {args.repeat} blocks of {args.steps} steps; sub-stepped steps "
-              f"with checks: {on.statistics.halved_steps})")
+                wall[name].append((time.perf_counter() - start) / args.steps)
+                cpu[name].append((time.process_time() - start_cpu) / args.steps)
+        for clock, times in (("wall", wall), ("CPU", cpu)):
+            med = {k: float(np.median(v)) * 1e3 for k, v in times.items()}
+            print(f"chain32, OpenMM {platform}, {clock} time: checks on "
+                  f"{med['checks on']:.3f} ms/step, off {med['checks off']:.3f} ms/step, "
+                  f"ratio {med['checks on'] / med['checks off']:.3f} (median of "
+                  f"{args.repeat} blocks of {args.steps} steps; sub-stepped steps with "
+                  f"checks: {on.statistics.halved_steps})")
 
 
 if __name__ == "__main__":

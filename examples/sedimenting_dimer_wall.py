@@ -30,7 +30,9 @@ give every physical value as an ``openmm.unit`` Quantity (µm, s, Pa·s, N)
 and openmm-hshake converts it:
 
 * 1 µm = 1000 nm and 1 s = 1e12 ps, so the time step δt = 0.01 s is 1e10 ps
-  in OpenMM's reports (``StateDataReporter`` prints "Time (ps)");
+  inside OpenMM.  OpenMM's ``StateDataReporter`` would print "Time (ps)" as
+  1e11 and its speed in ns/day; openmm-hshake's ``ColloidDataReporter``, the
+  same reporter in seconds, writes the log here;
 * a force in newtons is per particle and is multiplied by Avogadro's number
   to become kJ/mol/nm (OpenMM's energies are molar).
 
@@ -42,12 +44,16 @@ It writes, into the output folder:
 
 * ``dimer.dcd``: the trajectory (OpenMM's DCDReporter; DCD stores Å);
 * ``dimer.cif``: the topology and the starting positions (PDBx/mmCIF, since
-  a PDB file's fixed-width columns cannot hold coordinates of 10⁵ Å);
-* ``state.csv``: OpenMM's StateDataReporter log (step, time, energy);
+  a PDB file's fixed-width columns cannot hold coordinates of 10⁵ Å:
+  ``analysis.save_structure`` refuses a ``.pdb`` name for them);
+* ``state.csv``: the ColloidDataReporter log (step, time in s, energy);
 * ``solver.csv``: HSHAKE's per-step diagnostics (iterations, residual).
 
-``examples/dimer_wall_analysis.ipynb`` reads these files and plots Z/a
-against Q.
+At the end it reads the trajectory back with ``analysis.load_dcd``, which
+gives mdtraj the frames' real times (``mdtraj.load_dcd`` alone numbers them
+0, 1, 2, …) and the beads a mass (so ``mdtraj.compute_center_of_mass``
+works).  ``examples/dimer_wall_analysis.ipynb`` runs the same scene itself,
+longer, and tells its story (the glide, the tilt sweep, the landing).
 """
 
 import argparse
@@ -55,6 +61,7 @@ import math
 import sys
 from pathlib import Path
 
+import mdtraj
 import numpy as np
 import openmm
 import openmm.app as app
@@ -62,6 +69,7 @@ import openmm.unit as u
 
 import openmm_hshake
 from openmm_hshake import HSHAKEIntegrator, RPYWall, analysis, builders
+from openmm_hshake.openmm import ColloidDataReporter
 
 # --------------------------------------------------------------------------
 # The paper's physical parameters, with their units spelled out.
@@ -152,13 +160,13 @@ def main(argv=None):
     simulation.context.setPositions(scene.positions)
 
     # The topology (and starting coordinates) as mmCIF, for mdtraj and viewers.
-    with open(out / "dimer.cif", "w") as fh:
-        app.PDBxFile.writeFile(scene.topology, scene.positions, fh)
+    analysis.save_structure(out / "dimer.cif", scene)
 
     every = args.report_interval
     dcd = app.DCDReporter(str(out / "dimer.dcd"), every)
-    state_log = app.StateDataReporter(str(out / "state.csv"), every, step=True, time=True,
-                                      potentialEnergy=True)
+    # OpenMM's StateDataReporter, in seconds: "Time (s)" is step × δt exactly.
+    state_log = ColloidDataReporter(str(out / "state.csv"), every, step=True, time=True,
+                                    potentialEnergy=True)
     solver_log = openmm_hshake.HSHAKEReporter(str(out / "solver.csv"), every)
     simulation.reporters.extend([dcd, state_log, solver_log])
 
@@ -168,18 +176,28 @@ def main(argv=None):
 
     simulation.step(args.steps)
 
-    # Close the files before anybody reads them.  OpenMM's DCDReporter and
-    # StateDataReporter have no close() method: they close their files when
-    # they are deleted, so drop every reference to them.
+    # Close the files before anybody reads them.  OpenMM's DCDReporter has no
+    # close() method: it closes its file when it is deleted, so drop every
+    # reference to it.
     solver_log.close()
+    state_log.close()
     simulation.reporters.clear()
     del dcd, state_log, solver_log
 
     state = simulation.context.getState(getPositions=True)
     z_end, q_end = height_and_angle(state.getPositions(asNumpy=True)
                                     .value_in_unit(u.nanometer), indices, a)
-    seconds = state.getTime().value_in_unit(u.picosecond) * 1e-12
+    seconds = state.getTime().value_in_unit(u.picosecond) / analysis.PS_PER_SECOND
     print(f"after {args.steps} steps ({seconds:g} s): Z/a = {z_end:.4f}, Q = {q_end:.2f}°")
+
+    # The trajectory, read back for analysis: an mdtraj Trajectory whose
+    # times are right (in ps, as mdtraj keeps them) and whose beads have the
+    # scene's bead mass.
+    traj = analysis.load_dcd(out / "dimer.dcd", scene, timestep=TIMESTEP)
+    times = traj.time / analysis.PS_PER_SECOND                # ps -> s
+    z_traj = mdtraj.compute_center_of_mass(traj)[:, 2] / a.value_in_unit(u.nanometer)
+    print(f"dimer.dcd: {traj.n_frames} frames at t = {times[0]:g} s ... {times[-1]:g} s, "
+          f"Z/a from {z_traj[0]:.4f} to {z_traj[-1]:.4f}")
     stats = integrator.statistics
     print(f"HSHAKE: {stats.mean_iterations:.2f} iterations per step, "
           f"largest relative residual {stats.max_residual:.2e}")

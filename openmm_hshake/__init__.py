@@ -25,7 +25,8 @@ from .constraints import (AngleConstraint, ConstraintSet, DistanceConstraint, To
                           add_angle_constraint, add_torsion_constraint)
 from .errors import *  # noqa: F401,F403
 from .hydro import RPY, FreeDraining, LubricatedRPY, LubricatedRPYWall, RPYWall
-from .openmm import HSHAKEIntegrator, HSHAKEReporter, VariableHSHAKEIntegrator, restore_integrator
+from .openmm import (ColloidDataReporter, HSHAKEIntegrator, HSHAKEReporter,
+                     VariableHSHAKEIntegrator, restore_integrator)
 from .results import ConstraintSolveResult, SolveStatus, StepReport
 from .studies import scenes
 from . import _legacy
@@ -43,6 +44,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "HSHAKEIntegrator", "VariableHSHAKEIntegrator", "restore_integrator", "HSHAKEReporter",
+    "ColloidDataReporter",
     "FreeDraining", "RPY", "RPYWall", "LubricatedRPY", "LubricatedRPYWall",
     "DistanceConstraint", "AngleConstraint", "TorsionConstraint", "ConstraintSet",
     "add_angle_constraint", "add_torsion_constraint",

@@ -6,6 +6,12 @@ an array of positions in nm of shape ``(n_frames, n_particles, 3)`` (a single
 bare float64 ndarrays in nm, radians or dimensionless numbers, with the shape
 given in its docstring, in the manner of ``mdtraj.compute_distances``.
 
+Files: :func:`load_dcd` reads a DCD file into an :class:`mdtraj.Trajectory`
+with the frames' real times (``mdtraj.load_dcd`` numbers them 0, 1, 2, …)
+and beads that have a mass (:func:`mdtraj_topology`);
+:func:`save_structure` writes PDBx/mmCIF, and PDB only where PDB's columns
+hold the coordinates (micron-scale scenes do not fit).
+
 Warnings
 --------
 Trajectories read from DCD files hold float32 coordinates (Å on disk, nm in
@@ -20,9 +26,11 @@ particles and chains", Phys. Rev. E 69, 011406 (2004).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import struct
+import sys
 
 import numpy as np
 import openmm
@@ -47,7 +55,11 @@ __all__ = [
     "friction_eq63",
     "load_dcd",
     "read_dcd_header",
+    "mdtraj_topology",
+    "save_structure",
     "AKMA_TIME_PS",
+    "PS_PER_SECOND",
+    "PDBX_EXTENSIONS",
 ]
 
 #: The AKMA time unit of DCD headers, in ps (the value OpenMM's DCDFile uses).
@@ -432,7 +444,218 @@ def friction_eq63(force_total, velocity_x, viscosity, diameter):
 
 
 # --------------------------------------------------------------------------
+# mdtraj topologies: beads with a mass
+
+
+def _bead_element_class():
+    """The mdtraj Element subclass of beads with the scene's bead mass (made once)."""
+    global _BeadElement
+    if _BeadElement is None:
+        import mdtraj
+
+        class BeadElement(mdtraj.element.Element):
+            """The bead stand-in element of mdtraj with the bead mass (not registered)."""
+
+            __slots__ = ()
+
+            def __reduce__(self):  # pickles by mass, not by name (mdtraj's singletons)
+                return (_bead_element, (self.mass,))
+
+        _BeadElement = BeadElement
+    return _BeadElement
+
+
+_BeadElement = None
+_BEAD_ELEMENTS = {}
+
+
+def _bead_element(mass):
+    """An mdtraj element like the bead stand-in but of ``mass`` dalton (one per mass).
+
+    It is not entered in mdtraj's element tables (whose symbols must be
+    unique): lookups by symbol, and files, give the stand-in itself.
+    """
+    import mdtraj
+
+    from .builders.scene import BEAD_ELEMENT
+
+    mass = float(mass)
+    if mass not in _BEAD_ELEMENTS:
+        base = mdtraj.element.get_by_symbol(BEAD_ELEMENT.symbol)
+        _BEAD_ELEMENTS[mass] = tuple.__new__(
+            _bead_element_class(), (base.number, base.name, base.symbol, mass, base.radius))
+    return _BEAD_ELEMENTS[mass]
+
+
+def mdtraj_topology(topology, bead_mass=None):
+    """An :class:`mdtraj.Topology` of a scene whose beads have a mass.
+
+    mdtraj makes an atom without an element a massless virtual site, so that
+    ``mdtraj.compute_center_of_mass`` divides by a zero total mass.  A
+    Scene's beads are atoms of the stand-in element
+    :data:`~openmm_hshake.builders.scene.BEAD_ELEMENT` (argon), and here
+    they get the bead mass.
+
+    Parameters
+    ----------
+    topology : Scene, openmm.app.Topology, mdtraj.Topology or str
+        A Scene (or any object with a ``.topology``), a Topology, or the path
+        of a topology file mdtraj reads (``.cif``, ``.pdb``, …).  An mdtraj
+        Topology is copied, not changed.
+    bead_mass : openmm.unit.Quantity or float, optional
+        Mass of each bead; bare floats are dalton.  Default: the ``bead_mass``
+        of a Scene, otherwise the stand-in element's own mass (39.948 Da).
+
+    Returns
+    -------
+    mdtraj.Topology
+        Beads — atoms of the stand-in element, and atoms without an element
+        (topologies written before beads had one) — are atoms of an element
+        with the stand-in's symbol, name and radius and the bead mass.  Every
+        other atom is left as it is.
+
+    Notes
+    -----
+    All beads of a scene have one mass, so mass-weighted averages over them
+    (``mdtraj.compute_center_of_mass``) are plain means with any bead mass;
+    the bead mass matters where mdtraj uses masses themselves (e.g.
+    ``mdtraj.compute_inertia_tensor``).  mdtraj stores the element by symbol
+    in its files (HDF5), so a topology read back from one has the stand-in's
+    mass again.
+    """
+    import mdtraj
+
+    from .builders.scene import BEAD_ELEMENT
+
+    if bead_mass is None:
+        bead_mass = getattr(topology, "bead_mass", None)
+    given = topology if isinstance(topology, mdtraj.Topology) else getattr(topology,
+                                                                           "topology", None)
+    top = _mdtraj_topology(topology)
+    if isinstance(top, str):
+        top = mdtraj.load_topology(top)
+    elif top is given:  # the caller's (or a Trajectory's) own Topology: not to be changed
+        top = top.copy()
+    if bead_mass is None:
+        element = mdtraj.element.get_by_symbol(BEAD_ELEMENT.symbol)
+    else:
+        element = _bead_element(units.positive_scalar(bead_mass, u.dalton, "bead_mass"))
+    for atom in top.atoms:
+        if not atom.element or atom.element.symbol == element.symbol:  # None or virtual
+            atom.element = element
+    return top
+
+
+# --------------------------------------------------------------------------
+# structure output
+
+
+#: File extensions :func:`save_structure` writes as PDBx/mmCIF.
+PDBX_EXTENSIONS = (".cif", ".mmcif", ".pdbx")
+
+
+def _pdb_width_ok(value):
+    """Whether ``value`` (Å) fits the PDB format's %8.3f coordinate columns."""
+    return len(f"{value:8.3f}") <= 8
+
+
+def save_structure(path, topology, positions=None):
+    """Write a topology and one configuration as PDBx/mmCIF or PDB.
+
+    The format follows the extension: ``.cif`` (also ``.mmcif``, ``.pdbx``)
+    is PDBx/mmCIF, written by :class:`openmm.app.PDBxFile`, whose
+    free-format columns hold any coordinate; ``.pdb`` is PDB, written by
+    :class:`openmm.app.PDBFile` only when every coordinate fits PDB's fixed
+    ``%8.3f`` Å columns (−999.999 to 9999.999 Å, i.e. −99.9999 to
+    999.9999 nm).  Micron-scale scenes do not fit, and OpenMM's and
+    mdtraj's PDB writers squeeze such coordinates in without a word, by
+    dropping decimals and running the columns together; so a ``.pdb`` path
+    for them is refused.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    topology : Scene, openmm.app.Topology or mdtraj.Topology
+        A Scene (or an object with ``.topology`` and ``.positions``) brings
+        its positions.
+    positions : openmm.unit.Quantity or array_like, shape (n_atoms, 3), optional
+        Bare floats are nm.  Default: the Scene's positions.
+
+    Raises
+    ------
+    ValueError
+        For a ``.pdb`` path when a coordinate does not fit (the message names
+        the largest offending coordinate in nm and µm and suggests ``.cif``),
+        for another extension, or for positions of the wrong shape.
+    """
+    fspath = os.fspath(path)
+    ext = os.path.splitext(fspath)[1].lower()
+    if ext != ".pdb" and ext not in PDBX_EXTENSIONS:
+        raise ValueError(f"save_structure writes {', '.join(PDBX_EXTENSIONS)} (PDBx/mmCIF) "
+                         f"or .pdb files; got {fspath!r}")
+    if positions is None:
+        positions = getattr(topology, "positions", None)
+        if positions is None:
+            raise TypeError("save_structure needs positions (a Scene brings its own)")
+    top = getattr(topology, "topology", topology)
+    if not isinstance(top, app.Topology) and hasattr(top, "to_openmm"):  # mdtraj's
+        top = top.to_openmm()
+    if not isinstance(top, app.Topology):
+        raise TypeError("topology must be a Scene, an openmm.app.Topology or an "
+                        f"mdtraj.Topology; got {type(topology).__name__}")
+    x = units.positions_to_md(positions)
+    if x.shape[0] != top.getNumAtoms():
+        raise ValueError(f"positions has {x.shape[0]} rows, but the topology has "
+                         f"{top.getNumAtoms()} atoms")
+    if ext == ".pdb":
+        angstrom = 10.0 * x
+        bad = (angstrom > 9999.99) | (angstrom < -999.99)  # candidates, checked one by one
+        bad[bad] = [not _pdb_width_ok(v) for v in angstrom[bad]]
+        if bad.any():
+            flat = np.flatnonzero(bad)
+            k = flat[np.argmax(np.abs(angstrom.ravel()[flat]))]
+            bead, axis = divmod(int(k), 3)
+            v = float(x.ravel()[k])
+            stem = os.path.splitext(fspath)[0]
+            raise ValueError(
+                f"cannot write {fspath!s} as PDB: {flat.size} coordinate(s) do not fit the "
+                "fixed-width %8.3f Å columns of PDB (-999.999 to 9999.999 Å, i.e. -99.9999 "
+                f"to 999.9999 nm); the largest in size is {'xyz'[axis]} = {v:.6g} nm = "
+                f"{v / 1000.0:.6g} µm (bead {bead}), whose decimals OpenMM's PDB writer "
+                "would silently drop. Write PDBx/mmCIF instead, whose columns hold any "
+                f"coordinate: save_structure({stem + '.cif'!r}, ...) (openmm.app.PDBxFile)")
+        with open(fspath, "w") as fh:
+            app.PDBFile.writeFile(top, x * units.LENGTH, fh)
+    else:
+        with open(fspath, "w") as fh:
+            app.PDBxFile.writeFile(top, x * units.LENGTH, fh)
+
+
+# --------------------------------------------------------------------------
 # DCD input
+
+#: Picoseconds per second: mdtraj times are ps, ``traj.time / PS_PER_SECOND``
+#: is seconds (dividing by 1e12 rounds correctly; multiplying by 1e-12 may not).
+PS_PER_SECOND = 1e12
+
+
+def _timestep_from_float32(delta):
+    """The time step (ps) that a DCD header's float32 AKMA value ``delta`` stands for.
+
+    The shortest decimal, in ps, whose AKMA value rounds to ``delta`` (as
+    OpenMM's DCDFile rounds it): δt itself for any δt of up to 6 significant
+    digits in ps (0.01 s = 1e10 ps), and never further from δt than the
+    float32 value is.
+    """
+    target = np.float32(delta)
+    raw = float(target) * AKMA_TIME_PS
+    if raw == 0.0 or not math.isfinite(raw):
+        return raw
+    for digits in range(1, 10):
+        candidate = float(f"{raw:.{digits}g}")
+        if np.float32(candidate / AKMA_TIME_PS) == target:
+            return candidate
+    return raw  # pragma: no cover - 9 digits always round-trip a float32
 
 
 def read_dcd_header(path):
@@ -445,14 +668,26 @@ def read_dcd_header(path):
     Returns
     -------
     dict
-        ``n_frames``, ``first_step``, ``interval`` (steps between frames) and
-        ``timestep`` (ps, from the float32 AKMA value, so to about 7 digits).
+        ``n_frames``, ``first_step``, ``interval`` (steps between frames),
+        ``timestep`` (ps) and ``timestep_float32`` (ps, the header's
+        single-precision AKMA value as is).  ``timestep`` is the shortest
+        decimal in ps that the header's value stands for: the time step
+        itself for any δt of up to 6 significant digits in ps (δt = 0.01 s
+        is 1e10 ps, read back exactly, where ``timestep_float32`` is
+        9999999884 ps).
 
     Raises
     ------
     ValueError
         If the file does not start with a CHARMM/NAMD ``CORD`` header with
         32-bit record markers.
+
+    Notes
+    -----
+    OpenMM's ``DCDReporter`` writes ``first_step = interval`` whatever step
+    the simulation is at when the reporter starts, so ``first_step`` is the
+    step of the first frame only for runs that start at step 0; a
+    variable-step integrator's frames have no fixed time step at all.
     """
     with open(os.fspath(path), "rb") as fh:
         head = fh.read(48)
@@ -464,7 +699,8 @@ def read_dcd_header(path):
             ints = struct.unpack(order + "9i", head[8:44])
             delta = struct.unpack(order + "f", head[44:48])[0]
             return {"n_frames": ints[0], "first_step": ints[1], "interval": ints[2],
-                    "timestep": float(delta) * AKMA_TIME_PS}
+                    "timestep": _timestep_from_float32(delta),
+                    "timestep_float32": float(delta) * AKMA_TIME_PS}
     raise ValueError(f"{path!s} does not start with a DCD 'CORD' header")
 
 
@@ -482,45 +718,117 @@ def _mdtraj_topology(topology):
         return os.fspath(topology)
     raise TypeError(
         "topology must be an openmm.app.Topology, an mdtraj.Topology, an object with a "
-        f".topology (a Scene) or a path to a PDB file; got {type(topology).__name__}")
+        f".topology (a Scene) or the path of a topology file; got {type(topology).__name__}")
+
+
+@contextlib.contextmanager
+def _quiet_c_output():
+    """Send what C code writes to file descriptors 1 and 2 to os.devnull.
+
+    mdtraj's DCD reader (the VMD ``dcdplugin``) prints "dcdplugin) detected
+    …" with C stdio, which Python's ``sys.stdout`` does not see.  Python's
+    streams and C's stdio buffers are flushed before the descriptors are
+    redirected and again before they are restored, so that nothing written
+    before comes out late and nothing written inside leaks out later.  The
+    descriptors are the process's: what other threads write meanwhile is
+    lost as well (the read is short).
+    """
+    def flush():
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (AttributeError, OSError, ValueError):  # closed or replaced streams
+                pass
+        if _LIBC is not None:
+            _LIBC.fflush(None)
+
+    flush()
+    try:
+        saved = [os.dup(1), os.dup(2)]
+    except OSError:  # no descriptors 1 and 2 (a detached process): nothing to silence
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        flush()
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
+def _libc():
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+        libc.fflush.argtypes = [ctypes.c_void_p]
+        return libc
+    except (OSError, AttributeError, ImportError):  # pragma: no cover - no C library
+        return None
+
+
+_LIBC = _libc()
 
 
 def load_dcd(path, topology, timestep=None, report_interval=None, first_step=None,
-             stride=None):
+             stride=None, bead_mass=None):
     """Read a DCD file into an :class:`mdtraj.Trajectory` with correct times.
 
-    mdtraj sets the time of DCD frames to their index.  Here frame k of the
-    file gets
+    ``mdtraj.load_dcd`` sets the time of DCD frames to their index (whatever
+    the header says).  Here frame k of the file gets
 
         time_k = (first_step + k · report_interval) · timestep   (ps)
 
     where each of the three defaults to the value in the DCD header written
-    by OpenMM (:func:`read_dcd_header`).  OpenMM's ``DCDReporter`` records
-    ``first_step = report_interval`` (its first frame is written after
-    ``report_interval`` steps); ``openmm.app.DCDFile`` records the
-    ``firstStep`` it was given (default 0).  Pass ``first_step=0`` for
-    time_k = k · report_interval · timestep.
+    by OpenMM (:func:`read_dcd_header`; the header's single-precision time
+    step is read as the shortest decimal it stands for, exact for δt = 0.01 s
+    and any δt of up to 6 significant digits in ps).  OpenMM's
+    ``DCDReporter`` records ``first_step = report_interval`` (its first frame
+    is written after ``report_interval`` steps of a run that starts at step
+    0); ``openmm.app.DCDFile`` records the ``firstStep`` it was given
+    (default 0).  Pass ``first_step=0`` for time_k = k · report_interval ·
+    timestep, or the step the run started at plus ``report_interval`` for a
+    continued run.
+
+    mdtraj's C reader prints "dcdplugin) detected …" lines; they are sent
+    to os.devnull here.
 
     Parameters
     ----------
     path : str or os.PathLike
-    topology : openmm.app.Topology, mdtraj.Topology, Scene or str
-        A Scene's (or any object's) ``.topology`` is used; a string is a PDB
-        file path.  Element-less beads become mdtraj virtual sites.
+    topology : Scene, openmm.app.Topology, mdtraj.Topology or str
+        A Scene's (or any object's) ``.topology`` is used; a string is the
+        path of a topology file (``.cif``, ``.pdb``).  Beads get a mass, as
+        in :func:`mdtraj_topology`.
     timestep : openmm.unit.Quantity or float, optional
-        Integration time step; bare floats are ps.  Default: from the header
-        (float32 precision).
+        Integration time step; bare floats are ps.  Default: from the header.
     report_interval : int, optional
         Steps between frames; default from the header.
     first_step : int, optional
         Step number of the first frame; default from the header.
     stride : int, optional
         Read every ``stride``-th frame (times follow the frames read).
+    bead_mass : openmm.unit.Quantity or float, optional
+        Mass of the beads in the trajectory's topology; default a Scene's
+        ``bead_mass`` (see :func:`mdtraj_topology`).
 
     Returns
     -------
     mdtraj.Trajectory
-        Positions in nm (DCD stores Å), ``time`` in ps.
+        Positions in nm (DCD stores Å), ``time`` in ps as mdtraj expects:
+        ``traj.time / PS_PER_SECOND`` (1e12) is seconds.
+        ``mdtraj.compute_center_of_mass(traj)`` is the mean bead position.
+
+    Notes
+    -----
+    The time step of a variable-step run (:class:`VariableHSHAKEIntegrator`)
+    varies, and neither the header nor this function knows it: use the time
+    column of its reporter instead.
     """
     import mdtraj
 
@@ -536,7 +844,9 @@ def load_dcd(path, topology, timestep=None, report_interval=None, first_step=Non
         dt = units.positive_scalar(timestep, units.TIME, "timestep")
     interval = int(header["interval"] if report_interval is None else report_interval)
     start = int(header["first_step"] if first_step is None else first_step)
-    traj = mdtraj.load_dcd(os.fspath(path), top=_mdtraj_topology(topology), stride=stride)
+    top = mdtraj_topology(topology, bead_mass=bead_mass)
+    with _quiet_c_output():
+        traj = mdtraj.load_dcd(os.fspath(path), top=top, stride=stride)
     k = np.arange(traj.n_frames, dtype=np.float64) * (1 if stride is None else int(stride))
     traj.time = (start + k * interval) * dt
     return traj

@@ -27,7 +27,19 @@ from .templates import (_KDTREE_MIN, EXTERNAL_FORCE_GROUP, MASS, Particle, _ener
                         _length, _overlap_cutoff, _overlaps_between, _overlaps_within,
                         _unit_vector, _vector, _warn)
 
-__all__ = ["Scene"]
+__all__ = ["Scene", "BEAD_ELEMENT"]
+
+#: The element of every bead in a Scene's Topology, a stand-in: a real element,
+#: so that OpenMM and mdtraj write it to PDBx/mmCIF and read it back in any
+#: process (a custom element would be unknown to a process that has not
+#: registered it), and a monatomic, inert one (hydrogen, say, is hidden by
+#: molecular viewers and treated specially by analysis tools).  All beads of a
+#: scene share it, as they share one mass, so mass-weighted averages such as
+#: ``mdtraj.compute_center_of_mass`` are plain means over the beads.  Its own
+#: mass (39.948 Da) is not the bead mass: the System's particle masses are
+#: :attr:`Scene.bead_mass`, and :func:`openmm_hshake.analysis.mdtraj_topology`
+#: gives the mdtraj atoms the bead mass itself.
+BEAD_ELEMENT = app.element.argon
 
 
 # --------------------------------------------------------------------------
@@ -110,7 +122,11 @@ class Scene:
 
     @property
     def topology(self):
-        """The openmm.app.Topology: one chain and one residue per particle."""
+        """The openmm.app.Topology: one chain and one residue per particle.
+
+        The beads of a particle are atoms B0, B1, … of element
+        :data:`BEAD_ELEMENT`, bonded along its distance constraints.
+        """
         return self._topology
 
     @property
@@ -230,10 +246,7 @@ class Scene:
         if self._radius_force is None:
             self._radius_force = _bead_radius_carrier(system)
         _append_bead_radius(self._radius_force, idx, self._radius)
-        top_chain = self._topology.addChain()
-        residue = self._topology.addResidue(particle.residue_name, top_chain,
-                                            id=str(len(self._particles) + 1))
-        atoms = [self._topology.addAtom(f"B{k}", None, residue) for k in range(particle.n_beads)]
+        atoms = self._add_topology_residue(particle)
         for c in particle.constraints:
             p = tuple(int(idx[k]) for k in c.particles)
             if isinstance(c, DistanceConstraint):
@@ -253,6 +266,19 @@ class Scene:
             for i in idx:
                 force.addParticle(int(i), params)
         return idx.copy()
+
+    def _add_topology_residue(self, particle):
+        """A chain and a residue for ``particle``; its beads as atoms B0, B1, …
+
+        Every bead is an atom of element :data:`BEAD_ELEMENT`, so that mdtraj
+        gives it a mass (an element-less atom becomes a massless mdtraj
+        virtual site, and mass-weighted averages come out NaN).
+        """
+        top_chain = self._topology.addChain()
+        residue = self._topology.addResidue(particle.residue_name, top_chain,
+                                            id=str(len(self._particles) + 1))
+        return [self._topology.addAtom(f"B{k}", BEAD_ELEMENT, residue)
+                for k in range(particle.n_beads)]
 
     # -- overlap check ----------------------------------------------------
     def _particle_name_of(self, bead):

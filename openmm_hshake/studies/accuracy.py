@@ -77,7 +77,8 @@ from ..errors import HSHAKEError
 __all__ = ["integrate", "observed_orders", "Problem", "ReferenceRun", "ErrorStudy",
            "PROBLEMS", "make_problem", "problem_from_setup", "openmm_force_function",
            "compute_reference", "error_vs_time", "pareto_mask", "rpy_chain5",
-           "FIXED_SCHEMES", "ADAPTIVE_SCHEMES", "ERROR_TOLERANCES"]
+           "FIXED_SCHEMES", "ADAPTIVE_SCHEMES", "ERROR_TOLERANCES", "DEFAULT_GRIDS",
+           "default_grid"]
 
 #: The fixed-step schemes of the default grid: release 0.1.0's three.  Fixed
 #: because ``dynamics.SCHEMES`` grows with every registered scheme (the
@@ -88,6 +89,38 @@ ADAPTIVE_SCHEMES = ("heun_euler", "bogacki_shampine")
 #: Default error tolerances of the adaptive runs, in bead radii (the largest
 #: local error estimate of one step, as :class:`~openmm_hshake.VariableHSHAKEIntegrator`).
 ERROR_TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-5)
+
+#: The default study of every scene :func:`error_vs_time` accepts: time steps
+#: (in the problem's time unit: seconds, dimensionless for ``rpy-chain5``)
+#: and end time, t_end = 10 × the largest step.  Chosen so that the error of
+#: every scheme of :data:`FIXED_SCHEMES` is well above the round-off and
+#: constraint-tolerance floors at every step, and the observed orders are
+#: finite and positive.  The paper's own steps are far too short for that on
+#: the rigid particles and the friction chain, whose motion changes over
+#: seconds to minutes (with the paper's δt × (4, 2, 1, ½) and t_end = 10 δt,
+#: RK4-projected's error stays at round-off there and RK4 + HSHAKE's at the
+#: constraint tolerance).  Orders measured with these grids, at the tolerance
+#: ``openmm-hshake error-vs-time`` uses (the scene's χ; 1e-10 for rpy-chain5),
+#: euler / rk4 / rk4_projected: chain32 1.01 / 1.02 / 3.95; sedimenting-pair
+#: 1.06 / 0.99 / 3.89; dimer-wall 0.98 / 0.97 / 4.09; friction-chain
+#: 0.93 / 1.98 / 3.93; aggregation 1.00 / 3.99 / 3.99 (no constraints: RK4 is
+#: RK4); rpy-chain5 1.00 / 1.00 / 4.01.  The grids are for the scenes'
+#: default parameters (``n_beads``, mobility).
+DEFAULT_GRIDS = {
+    # the paper's δt × (4, 2, 1, 1/2): the chain changes shape within 0.4 s
+    "chain32": {"timesteps": (0.04, 0.02, 0.01, 0.005), "t_end": 0.4},
+    # two rigid dimers: the axes turn by ~2°/s, R/a goes from 3 to 6.2 in 40 s
+    "sedimenting-pair": {"timesteps": (4.0, 2.0, 1.0, 0.5), "t_end": 40.0},
+    # far from the wall the dimer drifts at a nearly constant 0.8 µm/s; Q turns by
+    # ~2° in 400 s (the paper's tilted-wall runs use δt = 2 s up to 4000 s)
+    "dimer-wall": {"timesteps": (40.0, 20.0, 10.0, 5.0), "t_end": 400.0},
+    # a chain translating almost rigidly at H = 10 L: only the slow wall-induced tilt
+    "friction-chain": {"timesteps": (0.8, 0.4, 0.2, 0.1), "t_end": 8.0},
+    # the paper's δt × (4, 2, 1, 1/2): free spheres, WCA contacts (no bonding here)
+    "aggregation": {"timesteps": (0.04, 0.02, 0.01, 0.005), "t_end": 0.4},
+    # dimensionless (a = η = 1)
+    "rpy-chain5": {"timesteps": (0.4, 0.2, 0.1, 0.05), "t_end": 4.0},
+}
 
 
 def integrate(x0, force_fn, mobility, constraints, t_end, n_steps, scheme, solver,
@@ -332,8 +365,44 @@ def make_problem(scene, openmm_platform="Reference", **scene_kwargs):
         return PROBLEMS[scene](**scene_kwargs)
     if scene in scenes.SCENES:
         return problem_from_setup(scenes.make_scene(scene, **scene_kwargs), openmm_platform)
-    raise ValueError(f"unknown scene {scene!r}; choose one of "
-                     f"{sorted(scenes.SCENES) + sorted(PROBLEMS)}")
+    raise ValueError(f"unknown scene {scene!r}; choose one of {scenes.all_scene_names()}")
+
+
+def default_grid(scene):
+    """Time steps and end time of the default study of ``scene``.
+
+    Parameters
+    ----------
+    scene : str, SceneSetup or Problem
+        A name of :func:`openmm_hshake.studies.scenes.all_scene_names`, or a
+        SceneSetup / Problem (looked up by its ``name``).
+
+    Returns
+    -------
+    dict
+        ``{"timesteps": [...] (largest first), "t_end": float}``, in the
+        problem's time unit: :data:`DEFAULT_GRIDS` for the named scenes;
+        otherwise the paper's δt × (4, 2, 1, ½) and 10 × the largest, or
+        ``None`` when the problem has no paper time step.
+    """
+    name = scene if isinstance(scene, str) else getattr(scene, "name", None)
+    if name in DEFAULT_GRIDS:
+        grid = DEFAULT_GRIDS[name]
+        return {"timesteps": sorted((float(t) for t in grid["timesteps"]), reverse=True),
+                "t_end": float(grid["t_end"])}
+    if isinstance(scene, str):
+        from . import scenes
+
+        raise ValueError(f"unknown scene {scene!r}; choose one of {scenes.all_scene_names()}")
+    paper = getattr(scene, "paper_timestep", None)
+    if paper is None and getattr(scene, "timestep", None) is not None:  # a SceneSetup
+        import openmm.unit as u
+
+        paper = scene.timestep.value_in_unit(u.second)
+    if paper is None:
+        return None
+    steps = [paper * f for f in (4.0, 2.0, 1.0, 0.5)]
+    return {"timesteps": steps, "t_end": 10.0 * steps[0]}
 
 
 # --------------------------------------------------------------------------
@@ -1060,7 +1129,8 @@ def error_vs_time(scene, schemes=FIXED_SCHEMES, timesteps=None, solvers=("hshake
     Parameters
     ----------
     scene : str, SceneSetup or Problem
-        A scene name (:data:`openmm_hshake.studies.scenes.SCENES` or :data:`PROBLEMS`),
+        A scene name (:func:`openmm_hshake.studies.scenes.all_scene_names`:
+        :data:`openmm_hshake.studies.scenes.SCENES` and :data:`PROBLEMS`),
         a :class:`~openmm_hshake.studies.scenes.SceneSetup` or a :class:`Problem`.
     schemes : sequence of str
         Fixed-step schemes, of :data:`openmm_hshake.dynamics.SCHEMES`.
@@ -1069,14 +1139,17 @@ def error_vs_time(scene, schemes=FIXED_SCHEMES, timesteps=None, solvers=("hshake
     timesteps : sequence of float
         Time steps in the problem's time unit (seconds for the OpenMM
         scenes); ``t_end`` and the sample times must be integer multiples of
-        each.  Default: the paper's δt × (4, 2, 1, 1/2).
+        each.  Default: the scene's :data:`DEFAULT_GRIDS` entry
+        (:func:`default_grid`); for other problems the paper's δt × (4, 2, 1,
+        1/2).
     solvers : sequence of str
         Of :data:`openmm_hshake.constraints.solvers.SOLVERS`.
     tolerances : sequence of float
         Constraint tolerances χ.  The tightest is the main one, run at every
         time step; the others run at ``tolerance_timesteps``.
     t_end : float
-        End time; default 10 × the largest time step.
+        End time; default 10 × the largest time step (which is the default
+        grid's t_end when the time steps are the default).
     sample_times : sequence of float, optional
         Times at which errors are measured; default those of t_end × (1/4,
         1/2, 3/4, 1) that are multiples of every time step.
@@ -1148,9 +1221,12 @@ def error_vs_time(scene, schemes=FIXED_SCHEMES, timesteps=None, solvers=("hshake
         if s not in SOLVERS:
             raise ValueError(f"unknown solver {s!r}; choose from {SOLVERS}")
     if timesteps is None:
-        if problem.paper_timestep is None:
+        grid = default_grid(problem)
+        if grid is None:
             raise ValueError("give the time steps")
-        timesteps = [problem.paper_timestep * f for f in (4.0, 2.0, 1.0, 0.5)]
+        timesteps = grid["timesteps"]
+        if t_end is None:
+            t_end = grid["t_end"]
     timesteps = sorted(float(t) for t in timesteps)[::-1]
     tolerances = sorted(float(t) for t in tolerances)
     main_tol = tolerances[0]

@@ -15,7 +15,8 @@ import openmm.unit as u
 
 from .. import builders, hydro
 
-__all__ = ["SceneSetup", "SCENES", "make_scene", "DIAMETER", "VISCOSITY", "SEDIMENTATION_FORCE"]
+__all__ = ["SceneSetup", "SCENES", "make_scene", "all_scene_names", "describe", "DIAMETER",
+           "VISCOSITY", "SEDIMENTATION_FORCE"]
 
 DIAMETER = 1.0 * u.micrometer
 VISCOSITY = 1.0e-3 * u.pascal * u.second
@@ -205,7 +206,29 @@ def make_scene(name, **kwargs):
     return fn(**kwargs)
 
 
+def all_scene_names():
+    """Every scene name ``error-vs-time`` accepts, in the order :func:`describe` lists them.
+
+    The OpenMM scenes of :data:`SCENES` (which ``run`` and ``sweep`` accept
+    too), then the problems of :data:`openmm_hshake.studies.accuracy.PROBLEMS`
+    that are not OpenMM scenes (``rpy-chain5``).
+    """
+    from .accuracy import PROBLEMS
+
+    return list(SCENES) + [name for name in PROBLEMS if name not in SCENES]
+
+
 def describe():
-    """One line per scene."""
-    return {name: fn.__doc__.strip().splitlines()[0] for name, fn in SCENES.items()}
+    """One line per scene of :func:`all_scene_names`: name -> first line of its docstring.
+
+    The problems that are not OpenMM scenes (``error-vs-time`` only) say so.
+    """
+    from .accuracy import PROBLEMS
+
+    out = {name: fn.__doc__.strip().splitlines()[0] for name, fn in SCENES.items()}
+    for name in all_scene_names():
+        if name not in out:
+            out[name] = (PROBLEMS[name].__doc__.strip().splitlines()[0]
+                         + " [error-vs-time only]")
+    return out
 

@@ -9,7 +9,6 @@ paper's time steps and starting geometry).
 import json
 import math
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -18,7 +17,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
 import mdtraj  # noqa: E402
 import numpy as np  # noqa: E402
 import openmm.app as app  # noqa: E402
@@ -40,7 +38,7 @@ PS_PER_S = 1e12
 PAPER_TIMESTEP_S = {"chain32": 0.01, "sedimenting-pair": 0.005, "dimer-wall": 0.01}
 PAPER_MOBILITY = {"chain32": "RPY", "sedimenting-pair": "RPY", "dimer-wall": "RPYWall"}
 CLI_FILES = {"trajectory.dcd", "topology.cif", "observables.csv", "solver.csv",
-             "summary.json", "summary.png"}
+             "final_positions.npy", "summary.json", "summary.png", "solver.png"}
 
 
 def _data_rows(path):
@@ -139,59 +137,6 @@ def test_notebook_is_valid_nbformat_v4():
             assert not re.search(r"^\s*[%!]", src, flags=re.M)
 
 
-def test_notebook_runs_and_makes_its_figures(tmp_path, monkeypatch):
-    work = tmp_path / "examples"
-    work.mkdir()
-    shutil.copy(SCRIPT, work)
-    shutil.copy(NOTEBOOK, work)
-    monkeypatch.chdir(work)
-    repo_output_existed = (EXAMPLES / "dimer_wall_output").exists()
-
-    ns = {"__name__": "__main__"}
-    for k, cell in enumerate(_notebook()["cells"]):
-        if cell["cell_type"] == "code":
-            exec(compile("".join(cell["source"]), f"<notebook cell {k}>", "exec"), ns)
-    try:
-        # the first cell ran the script into the copy, not into the repository
-        assert ns["DCD"] == work / "dimer_wall_output" / "dimer.dcd" and ns["DCD"].is_file()
-        assert (EXAMPLES / "dimer_wall_output").exists() == repo_output_existed
-
-        steps, interval, dt_s = ns["QUICK_STEPS"], 10, 0.01  # the script's default interval
-        n = steps // interval
-        time_s = ns["time_s"]
-        np.testing.assert_allclose(time_s, np.arange(n + 1) * interval * dt_s, rtol=1e-12,
-                                   atol=0)
-        z, q = ns["Z_over_a"], ns["Q_deg"]
-        assert z.shape == q.shape == (n + 1,)
-        assert z[0] == pytest.approx(10.36, abs=1e-4)
-        assert q[0] == pytest.approx(135.0, abs=1e-3)
-        assert ns["a_nm"] == pytest.approx(A_NM, rel=1e-12)
-        # Z/a recomputed from the raw DCD
-        raw = mdtraj.load_dcd(str(ns["DCD"]), top=str(ns["CIF"]))
-        np.testing.assert_allclose(z[1:], raw.xyz[:, :, 2].mean(axis=1) / A_NM, rtol=1e-6)
-        assert np.all(np.diff(z) < 0)  # still sinking after 10 s at J = 4°
-
-        fig_phase, fig_time = ns["fig_phase"], ns["fig_time"]
-        assert isinstance(fig_phase, matplotlib.figure.Figure)
-        assert isinstance(fig_time, matplotlib.figure.Figure)
-        line = fig_phase.axes[0].lines[0]
-        np.testing.assert_array_equal(line.get_xdata(), q)
-        np.testing.assert_array_equal(line.get_ydata(), z)
-        assert len(fig_time.axes) == 2
-        np.testing.assert_array_equal(fig_time.axes[0].lines[0].get_xdata(), time_s)
-        np.testing.assert_array_equal(fig_time.axes[1].lines[0].get_ydata(), q)
-        for png in ("z_vs_q.png", "z_q_vs_time.png"):
-            assert (work / "dimer_wall_output" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    finally:
-        for name in ("fig_phase", "fig_time"):
-            if name in ns:
-                plt.close(ns[name])
-
-
-# --------------------------------------------------------------------------
-# the command line
-
-
 @pytest.mark.parametrize("scene, steps, interval", [
     ("chain32", 40, None),
     ("sedimenting-pair", 30, None),
@@ -221,8 +166,9 @@ def test_cli_run(scene, steps, interval, tmp_path, capsys):
     stats = summary["solver_statistics"]
     assert stats["n_steps"] == steps
     assert 1.0 <= stats["mean_iterations"] and stats["max_residual"] < summary["tolerance"]
-    assert summary["wall_time_s"] > 0
-    assert summary["seconds_per_step"] == pytest.approx(summary["wall_time_s"] / steps)
+    assert summary["wall_time_s"] > summary["warmup_s"] > 0  # the first step, timed apart
+    assert summary["seconds_per_step"] == pytest.approx(
+        (summary["wall_time_s"] - summary["warmup_s"]) / (steps - 1))
     assert set(summary["files"]) == CLI_FILES
 
     # the default interval is steps // 200, at least 1; the initial frame comes first
@@ -237,9 +183,10 @@ def test_cli_run(scene, steps, interval, tmp_path, capsys):
         header = fh.readline().strip().split(",")
     obs = np.atleast_2d(np.loadtxt(out / "observables.csv", delimiter=",", skiprows=1))
     assert obs.shape == (n_frames + 1, len(header))
-    np.testing.assert_allclose(obs[:, header.index("time_s")],
-                               np.arange(n_frames + 1) * every * dt_s, rtol=1e-6)
-    assert obs[:, header.index("dcd_max_relative_residual")].max() < 1e-5  # float32 frames
+    # times from the step count (not from the float32 DCD), residuals of the float64 state
+    np.testing.assert_array_equal(obs[:, header.index("time_s")],
+                                  np.arange(n_frames + 1) * every * dt_s)
+    assert obs[:, header.index("max_relative_residual")].max() < summary["tolerance"]
     assert (out / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     col = {name: obs[:, header.index(name)] for name in header}

@@ -14,8 +14,8 @@ import numpy as np
 from ... import analysis
 from .. import scenes
 from ...errors import HSHAKEError
-from .common import (D_NM, Reproduction, Table, _interp, _Model, _plt, _save, _say, _settings,
-                     _step, linear_fit)
+from .common import (D_NM, Reproduction, Table, _interp, _Model, _model_label, _plt, _save, _say,
+                     _settings, _step, linear_fit)
 
 __all__ = ["chain32_study", "CHAIN32_SEED"]
 
@@ -153,14 +153,15 @@ def chain32_study(quick=False, output=None, progress=None, n_steps=None, record_
         "nonbonded_min_D": {k: r["nonbonded_min_D"] for k, r in runs.items()}})
     result.data.update(t=t, K=k_t, G_hshake=g_h, G_shake_star=g_s, trajectories=trajs)
     _plot_chain(result, t, k_t, g_h, g_s, (slope, intercept, r2), trajs, record_every * dt,
-                output)
+                output, setup.mobility, dt)
     result.wall_time_s = time.perf_counter() - start
     return result
 
 
-def _plot_chain(result, t, k_t, g_h, g_s, fit, trajs, frame_dt, output):
+def _plot_chain(result, t, k_t, g_h, g_s, fit, trajs, frame_dt, output, mobility, dt=0.01):
+    """Figs. 9 and 10, titled with the mobility that ran; returns the figures."""
     if output is None:
-        return
+        return []
     plt = _plt()
     slope, intercept, r2 = fit
     fig, ax1 = plt.subplots(figsize=(7, 4.5))
@@ -176,9 +177,11 @@ def _plot_chain(result, t, k_t, g_h, g_s, fit, trajs, frame_dt, output):
     h1, l1 = ax1.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax1.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper left")
-    ax1.set_title("32-sphere chain, RPY, Euler δt = 0.01 s (as Fig. 9)", fontsize=10)
+    ax1.set_title(f"{len(trajs['hshake'][0])}-sphere chain, {_model_label(mobility)}, Euler "
+                  f"δt = {dt:g} s (as Fig. 9)", fontsize=10)
     fig.tight_layout()
     _save(fig, result, output, "chain32_K.png")
+    figures = [fig]
 
     times = _snapshot_times(t[-1])
     fig, axes = plt.subplots(len(times), 2, figsize=(8, 2.2 * len(times)), squeeze=False)
@@ -196,7 +199,9 @@ def _plot_chain(result, t, k_t, g_h, g_s, fit, trajs, frame_dt, output):
             if row == len(times) - 1:
                 ax.set_xlabel("x / D (force →)")
             ax.set_ylabel("z / D")
-    fig.suptitle("snapshots (x-z projection, both centred on the HSHAKE chain's centre)",
-                 fontsize=9)
+    fig.suptitle(f"snapshots ({_model_label(mobility)}; x-z projection, both centred on the "
+                 "HSHAKE chain's centre)", fontsize=9)
     fig.tight_layout()
     _save(fig, result, output, "chain32_snapshots.png")
+    figures.append(fig)
+    return figures

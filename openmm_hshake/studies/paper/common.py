@@ -286,6 +286,19 @@ def _mobility(kind):
     return cls(0.5 * scenes.DIAMETER, scenes.VISCOSITY)
 
 
+def _model_label(mobility):
+    """Short name of the mobility model that ran, for figure titles.
+
+    The class name of the model (``"RPY"``, ``"RPYWall"``, ``"LubricatedRPYWall"``,
+    ...); a key of :data:`MOBILITIES` (``"lubricated_rpy_wall"``) gives its
+    class's name.
+    """
+    if isinstance(mobility, str):
+        cls = MOBILITIES.get(mobility)
+        return mobility if cls is None else cls.__name__
+    return type(mobility).__name__
+
+
 def _mobility_name(mobility):
     if isinstance(mobility, LubricatedRPYWall):
         return (f"LubricatedRPYWall (Rotne–Prager–Blake{' + stresslets' * mobility.stresslets}"

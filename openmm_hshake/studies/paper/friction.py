@@ -15,8 +15,8 @@ import openmm.unit as u
 
 from ... import analysis, units
 from .. import scenes
-from .common import (D_NM, PS_PER_S, Reproduction, Table, _Model, _mobility, _mobility_name, _pct,
-                     _plt, _projection, _save, _say, _settings, _step)
+from .common import (D_NM, PS_PER_S, Reproduction, Table, _Model, _mobility, _mobility_name,
+                     _model_label, _pct, _plt, _projection, _save, _say, _settings, _step)
 from .data import PAPER_TABLE_IV, PAPER_TABLE_V
 
 __all__ = ["friction_row", "friction_table"]
@@ -202,14 +202,15 @@ def friction_table(which="v", quick=False, output=None, progress=None, sizes=Non
         "diff_pct_vs_paper_C": {r["N"]: _pct(r["C63"], paper[r["N"]]["C"]) for r in rows},
     }
     result.data["rows"] = rows
-    _plot_friction(result, rows, paper, which, output)
+    _plot_friction(result, rows, paper, which, output, mobility, dt_s, tol)
     result.wall_time_s = time.perf_counter() - start
     return result
 
 
-def _plot_friction(result, rows, paper, which, output):
+def _plot_friction(result, rows, paper, which, output, mobility, dt_s=1e-4, tol=1e-10):
+    """Table IV/V against the paper, titled with the mobility that ran; returns the figures."""
     if output is None:
-        return
+        return []
     plt = _plt()
     n = [r["N"] for r in rows]
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
@@ -221,8 +222,8 @@ def _plot_friction(result, rows, paper, which, output):
     ax1.plot(n, [paper[k]["eq58"] for k in n], "k^", mfc="none", ms=9, label="paper: Eq. 58")
     ax1.set_xlabel("N (spheres)")
     ax1.set_ylabel("normalised friction C")
-    ax1.set_title(f"Table {which.upper()}: RPB (ours) vs multipole + lubrication (paper)",
-                  fontsize=10)
+    ax1.set_title(f"Table {which.upper()}: {_model_label(mobility)} (ours) vs multipole + "
+                  "lubrication (paper)", fontsize=10)
     ax1.legend(fontsize=8)
     ax2.semilogy(n, [max(r["dev_63_projection"], 1e-16) for r in rows], "o-",
                  label="|Eq.63 − projection| / projection")
@@ -231,7 +232,9 @@ def _plot_friction(result, rows, paper, which, output):
     ax2.semilogy(n, [r["U_z_over_U_x"] for r in rows], "^-", label="max|U_z| / U_x")
     ax2.axhline(1e-6, color="k", ls="--", lw=0.8, label="1e-6")
     ax2.set_xlabel("N (spheres)")
-    ax2.set_title("checks (RK4, δt = 1e-4 s, χ = 1e-10)", fontsize=10)
+    ax2.set_title(f"checks ({_model_label(mobility)}, RK4, δt = {dt_s:g} s, χ = {tol:g})",
+                  fontsize=10)
     ax2.legend(fontsize=8)
     fig.tight_layout()
     _save(fig, result, output, f"table_{which}.png")
+    return [fig]

@@ -17,7 +17,7 @@ import openmm.unit as u
 from ... import builders
 from .. import scenes
 from .common import (D_NM, Reproduction, Table, _Angle, _crossing_time, _interp, _Model, _mobility,
-                     _pct, _plt, _save, _say, _settings, _step, _template)
+                     _model_label, _pct, _plt, _save, _say, _settings, _step, _template)
 from .data import PAPER_PAIRS
 
 __all__ = ["pair_trajectory", "classify_pair", "critical_separation", "sedimenting_pair_study"]
@@ -434,8 +434,14 @@ def sedimenting_pair_study(particle="rsd", quick=False, output=None, progress=No
 
 
 def _plot_pair(result, particle, trajs, wall_traj, ext, rc, output, dt):
+    """Figs. 2-4, titled with the mobilities and schemes that ran; returns the figures."""
     if output is None:
-        return
+        return []
+
+    def ran(runs, key, default):
+        return ", ".join(sorted({str(r.get(key, default)) for r in runs}))
+
+    models = ", ".join(sorted({_model_label(r.get("mobility", "rpy")) for r in trajs.values()}))
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(11, 8))
     ax = axes[0, 0]
@@ -443,7 +449,8 @@ def _plot_pair(result, particle, trajs, wall_traj, ext, rc, output, dt):
         ax.plot(tr["t"], tr["R"], label=f"R/a(t0) = {r0:g}")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("R/a")
-    ax.set_title(f"{particle.upper()} pair, RPY, rk4_projected, δt = {dt:g} s", fontsize=10)
+    ax.set_title(f"{particle.upper()} pair, {models}, "
+                 f"{ran(trajs.values(), 'scheme', 'rk4_projected')}, δt = {dt:g} s", fontsize=10)
     ax.legend(fontsize=8)
     ax = axes[0, 1]
     for r0, tr in trajs.items():
@@ -490,13 +497,14 @@ def _plot_pair(result, particle, trajs, wall_traj, ext, rc, output, dt):
     ax.legend(fontsize=6)
     fig.tight_layout()
     _save(fig, result, output, f"pair_{particle}.png")
+    figures = [fig]
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     ax1.plot(wall_traj["R"], wall_traj["Z"], lw=0.8)
     ax1.set_xlabel("R/a")
     ax1.set_ylabel("Z/a (height above the wall)")
-    ax1.set_title(f"{particle.upper()} pair from Z/a = {wall_traj['Z'][0]:.0f} (RPYWall)",
-                  fontsize=10)
+    ax1.set_title(f"{particle.upper()} pair from Z/a = {wall_traj['Z'][0]:.0f} "
+                  f"({_model_label(wall_traj.get('mobility', 'rpy_wall'))})", fontsize=10)
     mx = [e for e in ext if e["kind"] == "R_max"]
     if len(mx) > 1:
         t_u, w_u = result.summary["bounded"]["T_u"], result.summary["bounded"]["W_u"]
@@ -512,3 +520,5 @@ def _plot_pair(result, particle, trajs, wall_traj, ext, rc, output, dt):
         ax2.set_title("period between maxima of R, relative to unbounded", fontsize=10)
     fig.tight_layout()
     _save(fig, result, output, f"pair_{particle}_bounded.png")
+    figures.append(fig)
+    return figures

@@ -17,7 +17,8 @@ from ... import builders
 from .. import scenes
 from ...errors import HSHAKEError
 from .common import (D_NM, Reproduction, Table, _Angle, _interp, _Model, _mobility, _mobility_name,
-                     _pct, _plt, _projection, _save, _say, _settings, _step, _template)
+                     _model_label, _pct, _plt, _projection, _save, _say, _settings, _step,
+                     _template)
 from .data import PAPER_TILTED_WALL
 
 __all__ = ["tilted_wall_run", "drift_angle", "tilted_wall"]
@@ -200,6 +201,7 @@ def tilted_wall_run(particle="rsd", tilt_deg=4.0, dt_s=1.0, t_max=4000.0,
     out.update(regime=regime, reason=reason, Z_ss=z_ss, aitken_ratio=ratio, V_z=v_z,
                V_par=v_par, iterations=np.array(iterations), tilt_deg=tilt_deg,
                particle=particle, dt_s=dt_s, a_nm=a, wall_time_s=time.perf_counter() - start,
+               mobility=mobility, scheme=scheme,
                mirror=mirror, Q0=q0_deg, gap_min=gap_min,
                t_end=float(tt[-1]), Q_end=float(out["Q"][-1]), Z_end=float(out["Z"][-1]))
     return out
@@ -382,8 +384,8 @@ def tilted_wall(particle="rsd", quick=False, output=None, progress=None, mobilit
          + ", ".join(f"{h:g}°" for h in paper["hits"]) + "); the text gives no J1",
          "iterations Euler: the paper's setting (Euler, δt = 0.01 s, HSHAKE, χ = 1e-6) in short "
          "segments sampled along the run"]))
-    q, theta = drift_angle(particle, mobility=None if mobility == "rpy_wall"
-                           else _mobility("lubricated_rpy"))
+    drift_model = _mobility("rpy") if mobility == "rpy_wall" else _mobility("lubricated_rpy")
+    q, theta = drift_angle(particle, mobility=drift_model)
     k = int(np.argmax(theta))
     r_ex, th_ex = _exact_dimer_drift()
     crit_rows = [["J1 (leaves | glides)", j1, refined.get("J1"), None,
@@ -414,14 +416,18 @@ def tilted_wall(particle="rsd", quick=False, output=None, progress=None, mobilit
         result.summary["exact_dimer_drift_angle_max_deg"] = th_ex
     result.summary["regimes_mirrored_start"] = {j: r["regime"] for j, r in mirrored.items()}
     result.data.update(runs=runs, mirrored=mirrored, drift=(q, theta))
-    _plot_wall(result, particle, runs, (q, theta), output)
+    _plot_wall(result, particle, runs, (q, theta), output, mob, drift_model)
     result.wall_time_s = time.perf_counter() - start
     return result
 
 
-def _plot_wall(result, particle, runs, drift, output):
+def _plot_wall(result, particle, runs, drift, output, mobility, drift_mobility):
+    """The J sweep (Figs. 5-8) and the drift angle, titled with the mobilities that ran.
+
+    Returns the figures.
+    """
     if output is None:
-        return
+        return []
     plt = _plt()
     fig, axes = plt.subplots(2, 2, figsize=(11, 8))
     colors = {"leaves": "C0", "glides": "C2", "hits": "C3"}
@@ -441,8 +447,9 @@ def _plot_wall(result, particle, runs, drift, output):
     axes[0, 0].set_xlabel("Z/a (height above the wall)")
     axes[0, 0].set_ylabel("−S/a (distance along the wall)")
     axes[0, 0].set_xscale("log")
-    axes[0, 0].set_title(f"{particle.upper()}, RPYWall, rk4_projected (as Fig. "
-                         f"{5 if particle == 'rsd' else 7})", fontsize=10)
+    schemes = sorted({str(r.get("scheme", "rk4_projected")) for r in runs.values()})
+    axes[0, 0].set_title(f"{particle.upper()}, {_model_label(mobility)}, {', '.join(schemes)} "
+                         f"(as Fig. {5 if particle == 'rsd' else 7})", fontsize=10)
     axes[0, 0].legend(fontsize=6)
     axes[0, 1].set_xlabel("|Q| (degrees from the wall normal)")
     axes[1, 0].set_xlabel("V_z (a/s)")
@@ -451,6 +458,7 @@ def _plot_wall(result, particle, runs, drift, output):
     axes[1, 0].set_title(f"velocities (as Fig. {6 if particle == 'rsd' else 8})", fontsize=10)
     fig.tight_layout()
     _save(fig, result, output, f"tilted_wall_{particle}.png")
+    figures = [fig]
 
     q, theta = drift
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -460,7 +468,9 @@ def _plot_wall(result, particle, runs, drift, output):
         ax.axhline(j, color=colors.get(runs[j]["regime"], "k"), lw=0.6, ls=":")
     ax.set_xlabel("axis angle from +z, towards the direction of gravity (degrees)")
     ax.set_ylabel("drift angle θ towards +z (degrees)")
-    ax.set_title(f"isolated {particle.upper()} (RPY): drift off gravity; dotted: tilts J",
-                 fontsize=9)
+    ax.set_title(f"isolated {particle.upper()} ({_model_label(drift_mobility)}): drift off "
+                 "gravity; dotted: tilts J", fontsize=9)
     fig.tight_layout()
     _save(fig, result, output, f"drift_angle_{particle}.png")
+    figures.append(fig)
+    return figures
