@@ -1062,7 +1062,7 @@ def _build_parser():
     p.set_defaults(func=run)
     p = sub.add_parser("error-vs-time", help="error against run time over a grid of "
                        "schemes, solvers, time steps and tolerances", parents=[common])
-    p.add_argument("scene", choices=sorted(scenes.SCENES) + sorted(accuracy.PROBLEMS))
+    p.add_argument("scene", choices=scenes.all_scene_names())
     p.add_argument("--schemes", nargs="+", choices=dynamics.SCHEMES,
                    default=list(accuracy.FIXED_SCHEMES),
                    help="fixed-step schemes (default: %(default)s)")
@@ -1082,7 +1082,8 @@ def _build_parser():
     p.add_argument("--solvers", nargs="+", choices=hshake.SOLVERS, default=["hshake"])
     p.add_argument("--timesteps", nargs="+", type=_positive_float,
                    help="time steps in seconds (dimensionless for rpy-chain5); default the "
-                   "paper's x 4, 2, 1, 1/2")
+                   "scene's grid (openmm_hshake.studies.accuracy.DEFAULT_GRIDS), chosen so "
+                   "that every scheme's observed order is finite and positive")
     p.add_argument("--tolerances", nargs="+", type=_tolerance,
                    help="constraint tolerances; the tightest runs at every time step "
                    "(default: the scene's)")
