@@ -516,8 +516,8 @@ def _check_displacement(x0, x, moved, mobility, limit, dt, a=None):
     if getattr(mobility, "has_wall", False):
         down = x0[:, 2] - x[:, 2]
         too_far |= ~(down <= limit * np.maximum(_wall_heights(x0, mobility), 0.0))
-    bad = np.flatnonzero(too_far)
-    if bad.size:
+    if too_far.any():
+        bad = np.flatnonzero(too_far)
         k = int(bad[np.argmax(moved[bad])])
         raise DisplacementLimitError(
             f"a step of {_format_time(dt)} moved bead {k} by "

@@ -925,7 +925,7 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         else:
             new = x_all.copy()
             new[mobile] = x1
-        evaluated = bool(record) and np.array_equal(record["x"], x1)
+        evaluated = bool(record) and (record["x"] is x1 or np.array_equal(record["x"], x1))
         self._write_positions(context, new, already_set=evaluated)
         if evaluated:
             scene["cache"] = {"forces": record["forces"], "energy": record["energy"],
@@ -988,9 +988,12 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         overshoots the minimum along that mode and zigzags, though it is
         still (barely) stable.
         """
-        mobile = self._scene["mobile"]
-        work = float(np.vdot(f0, x_new[mobile] - x_all[mobile]))
         drop = e0 - report.energy
+        if self._scene["all_mobile"]:
+            work = float(np.vdot(f0, x_new - x_all))
+        else:
+            mobile = self._scene["mobile"]
+            work = float(np.vdot(f0, x_new[mobile] - x_all[mobile]))
         if work > 0.0 and drop < 0.25 * work and work > 1e-6 * (abs(e0) + abs(report.energy)):
             dt = self.getStepSize().value_in_unit(u.second)
             self._warn_once(
