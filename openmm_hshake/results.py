@@ -57,6 +57,8 @@ class _Printable:
             value = getattr(self, f.name)
             text = f"array(shape={value.shape})" if isinstance(value, np.ndarray) \
                 else repr(value)
+            if f.metadata.get("unit"):
+                text += f" {f.metadata['unit']}"
             parts.append(f"{f.name:>22}: " + text.replace("\n", "\n" + " " * 24))
         return f"{type(self).__name__}(\n" + "\n".join(parts) + "\n)"
 
@@ -178,14 +180,14 @@ class StepReport(_Printable):
     solve: ConstraintSolveResult
     n_force_evaluations: int
     n_mobility_products: int
-    wall_time: float
+    wall_time: float = field(metadata={"unit": "s"})
     kernel_calls: dict = field(default_factory=dict)
     n_substeps: int = 1
     halvings: int = 0
-    timestep: float = float("nan")
-    energy: float = float("nan")
-    max_displacement: float = float("nan")
-    error_estimate: float = float("nan")
+    timestep: float = field(default=float("nan"), metadata={"unit": "ps"})
+    energy: float = field(default=float("nan"), metadata={"unit": "kJ/mol"})
+    max_displacement: float = field(default=float("nan"), metadata={"unit": "nm"})
+    error_estimate: float = field(default=float("nan"), metadata={"unit": "nm"})
     substep_reasons: tuple = ()
     rejections: int = 0
     final_halvings: int = 0
