@@ -476,14 +476,16 @@ def _step(x0, force_fn, mobility, constraints, dt, scheme="euler", solver="hshak
         forces1, energy = energy_fn(x)
         forces1 = np.asarray(forces1, dtype=np.float64)
         if not energy <= energy0:  # a rise (or NaN): is it beyond rounding and tolerance?
-            allowed = check.energy_allowance(energy0, energy, forces1, x, constraints,
-                                             _corrected_tolerance(tolerance, solver))
-        if not energy <= energy0 and not energy - energy0 <= allowed:  # NaN included
-            raise EnergyIncreaseError(
-                f"a step of {_format_time(dt)} raised the potential energy from "
-                f"{energy0:.10g} to {energy:.10g} kJ/mol (by {energy - energy0:.3g}, allowed "
-                f"{allowed:.3g}): overdamped motion under conservative forces only lowers "
-                "it, so the step is too long for these forces", energy0, energy)
+            # (the uncorrected direct method ends within no tolerance)
+            chi = tolerance if spec.corrects_positions else 0.0
+            allowed = check.energy_allowance(energy0, energy, forces1, x, constraints, chi)
+            if not energy - energy0 <= allowed:  # NaN included
+                raise EnergyIncreaseError(
+                    f"a step of {_format_time(dt)} raised the potential energy from "
+                    f"{energy0:.10g} to {energy:.10g} kJ/mol (by {energy - energy0:.3g}, "
+                    f"allowed {allowed:.3g}): overdamped motion under conservative forces "
+                    "only lowers it, so the step is too long for these forces", energy0,
+                    energy)
     calls = dict(counter.calls)
     calls["stage_one_sweep"] = result.nit if spec.uses_stage_one else 0
     report = StepReport(scheme=get_scheme(scheme).name, solve=result,
@@ -495,11 +497,6 @@ def _step(x0, force_fn, mobility, constraints, dt, scheme="euler", solver="hshak
                         error_estimate=(math.nan if error is None else
                                         float(np.linalg.norm(error, axis=1).max(initial=0.0))))
     return x, report, forces1
-
-
-def _corrected_tolerance(tolerance, solver):
-    """The tolerance the constraints end within (the uncorrected direct method: none)."""
-    return tolerance if solvers.get_solver(solver).corrects_positions else 0.0
 
 
 def _format_time(dt):
@@ -678,7 +675,7 @@ def first_adaptive_step(x0, forces0, mobility, error_tolerance, stable_timestep=
 
 def adaptive_step(x0, force_fn, mobility, constraints, dt, error_tolerance, scheme="heun_euler",
                   max_timestep=math.inf, min_timestep=0.0, forces0=None, check=None,
-                  energy0=None, max_rejections=60, safety=0.9, **kw):
+                  energy0=None, max_rejections=60, safety=0.9, until=math.inf, **kw):
     """One accepted step of an embedded pair, with the step size chosen by its error estimate.
 
     The step δt is tried; its error estimate e (the largest, over the beads,
@@ -702,6 +699,11 @@ def adaptive_step(x0, force_fn, mobility, constraints, dt, error_tolerance, sche
     max_timestep, min_timestep : float
         Bounds on δt; a step that must shrink below ``min_timestep`` raises
         the error that shrank it.
+    until : float
+        Time left to a time the run must land on exactly (``stepTo``, a
+        sample time): a longer step is cut to it.  When that cut step is
+        accepted at the first try, the next step is at least the uncut one,
+        since the cut says nothing about the error.
 
     Returns
     -------
@@ -720,7 +722,10 @@ def adaptive_step(x0, force_fn, mobility, constraints, dt, error_tolerance, sche
                          f"{[n for n in SCHEME_REGISTRY.names if get_scheme(n).adaptive]}")
     tol = error_tolerance * mobility.radius.value_in_unit(units.LENGTH)
     exponent = 1.0 / (spec.embedded_order + 1)
-    dt = min(dt, max_timestep)
+    dt = untrimmed = min(dt, max_timestep)
+    trimmed = until < dt
+    if trimmed:
+        dt = until
     reasons = set()
     start = time.perf_counter()
     for rejections in range(max_rejections + 1):
@@ -747,7 +752,10 @@ def adaptive_step(x0, force_fn, mobility, constraints, dt, error_tolerance, sche
             report = dataclasses.replace(report, rejections=rejections,
                                          wall_time=time.perf_counter() - start,
                                          substep_reasons=tuple(sorted(reasons)))
-            return x, report, min(dt * factor, max_timestep), f1
+            dt_next = min(dt * factor, max_timestep)
+            if trimmed and not rejections:
+                dt_next = max(dt_next, untrimmed)
+            return x, report, dt_next, f1
         reasons.add("error_estimate")
         dt *= factor
     raise InstabilityError(f"{max_rejections} tries of an adaptive step were all refused "

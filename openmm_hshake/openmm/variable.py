@@ -184,23 +184,18 @@ class VariableHSHAKEIntegrator(HSHAKEIntegrator):
         dt_try = self.getGlobalVariableByName("hshake_next_step")
         if dt_try <= 0.0:
             dt_try = self._first_step(x0, f0)
-        max_step = self.getMaximumStepSize().value_in_unit(u.picosecond)
-        trimmed = False
-        if self._until is not None:
+        until = math.inf
+        if self._until is not None:  # stepTo: land on that time
             now = self._find_context().getState().getTime().value_in_unit(u.picosecond)
-            remaining = self._until - now
-            if remaining < dt_try:
-                dt_try, trimmed = remaining, True
-        untrimmed = self.getGlobalVariableByName("hshake_next_step")
+            until = self._until - now
         x1, report, dt_next, _ = dynamics.adaptive_step(
             x0, force_fn, self._mobility, self._scene["constraints"], dt_try,
-            self.getErrorTolerance(), scheme=self._scheme, max_timestep=max_step,
-            forces0=f0, check=check, energy0=e0, solver=self._solver,
+            self.getErrorTolerance(), scheme=self._scheme,
+            max_timestep=self.getMaximumStepSize().value_in_unit(u.picosecond),
+            forces0=f0, check=check, energy0=e0, until=until, solver=self._solver,
             tolerance=self.getConstraintTolerance(), max_iterations=self._max_iterations,
             platform=self._platform)
         taken = report.timestep
-        if trimmed and report.rejections == 0 and untrimmed > 0:
-            dt_next = max(dt_next, min(untrimmed, max_step))
         # Stiff forces: the error estimate lets the step grow past the stable
         # step, where the checks refuse it.  Remember the longest step they
         # let through, and grow past it only slowly.

@@ -512,17 +512,13 @@ def _run_adaptive(problem, scheme, solver, error_tolerance, tolerance, sample_ti
     t = 0.0
     for j, target in enumerate(targets):
         while t < target:
-            remaining = target - t
-            trimmed = remaining < dt_next
-            x, rep, dt_new, _ = dynamics.adaptive_step(
-                x, force_fn, mobility, constraints, remaining if trimmed else dt_next,
-                error_tolerance, forces0=forces0, **kw)
+            trimmed = target - t < dt_next
+            x, rep, dt_next, _ = dynamics.adaptive_step(
+                x, force_fn, mobility, constraints, dt_next, error_tolerance,
+                forces0=forces0, until=target - t, **kw)
             t += rep.timestep
             if math.isclose(t, target, rel_tol=1e-12):
                 t = target
-            if trimmed and rep.rejections == 0:
-                dt_new = max(dt_new, dt_next)  # the trim says nothing about the error
-            dt_next = dt_new
             steps += 1
             rejections += rep.rejections
             for reason in rep.substep_reasons:
