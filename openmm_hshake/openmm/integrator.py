@@ -398,14 +398,7 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
             context.getPlatform().getPropertyValue(context, name) == "double"
             for name in context.getPlatform().getPropertyNames() if name == "Precision")
         self._check_radius(system)
-        try:
-            return self._bind_positions(context, system, n, mobile, groups, mirror, double)
-        except BaseException:
-            self._scene = None  # a failed bind leaves nothing half-bound: the next step binds
-            raise
-
-    def _bind_positions(self, context, system, n, mobile, groups, mirror, double):
-        scene = self._scene = {
+        self._scene = {
             "n": n, "mobile": mobile, "all_mobile": len(mobile) == n,
             "system_constraints": list(carriers.constraints_from_system(system)),
             "groups": groups, "mirror": mirror, "last_written": None, "last_x": None,
@@ -415,11 +408,21 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
             "radius": self._mobility.radius.value_in_unit(units.LENGTH),
             "parameters": [name for name in context.getParameters()
                            if not (name.startswith("hshake_") and name.endswith("_carrier"))]}
+        try:
+            return self._bind_positions(context)
+        except BaseException:
+            self._scene = None  # a failed bind leaves nothing half-bound: the next step binds
+            raise
+
+    def _bind_positions(self, context):
+        """The part of binding that reads the positions (and may refuse them)."""
+        scene = self._scene
+        mobile = scene["mobile"]
         if self._runtime_capacity:
             self._load_runtime_constraints()
         x = np.asarray(context.getState(getPositions=True).getPositions(asNumpy=True)
                        .value_in_unit(u.nanometer))
-        if n > 1 and not x.any():
+        if scene["n"] > 1 and not x.any():
             raise ValueError("the Context's positions have not been set (every particle is at "
                              "the origin): call context.setPositions(scene.positions) before "
                              "the first step")
