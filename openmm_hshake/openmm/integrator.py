@@ -841,15 +841,19 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
         """Positions, forces and energy at the start of a step (forces reused when valid)."""
         scene = self._scene
         self._sync_runtime_constraints(context)
-        state = context.getState(getPositions=True)
-        x_all, ours = self._positions(context, state)
         cache = scene["cache"]
+        check_energy = self._energy_tolerance is not None
+        # with nothing to reuse, positions and forces come in one call
+        state = context.getState(getPositions=True) if cache is not None else context.getState(
+            getPositions=True, getForces=True, getEnergy=check_energy, groups=scene["groups"])
+        x_all, ours = self._positions(context, state)
         if not ours:
             self._check_positions(x_all)
-        if cache is not None and ours and cache["parameters"] == self._parameters(context):
-            return x_all, cache["forces"], cache["energy"]
-        check_energy = self._energy_tolerance is not None
-        state = context.getState(getForces=True, getEnergy=check_energy, groups=scene["groups"])
+        if cache is not None:
+            if ours and cache["parameters"] == self._parameters(context):
+                return x_all, cache["forces"], cache["energy"]
+            state = context.getState(getForces=True, getEnergy=check_energy,
+                                     groups=scene["groups"])
         f_all = np.array(state.getForces(asNumpy=True).value_in_unit(units.FORCE))
         energy = state.getPotentialEnergy().value_in_unit(units.ENERGY) if check_energy \
             else None
