@@ -28,6 +28,7 @@ __all__ = [
     "WallOverlapWarning",
     "UnitsWarning",
     "OverlapWarning",
+    "WallMismatchWarning",
 ]
 
 
@@ -247,3 +248,7 @@ class UnitsWarning(HSHAKEWarning):
 
 class OverlapWarning(HSHAKEWarning):
     """Two beads overlap (centre distance below the bead diameter)."""
+
+
+class WallMismatchWarning(HSHAKEWarning):
+    """The System's wall force and the mobility's no-slip wall are not the same wall."""

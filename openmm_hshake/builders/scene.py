@@ -50,6 +50,9 @@ _LJ_NAME = "HSHAKELennardJones"
 _LJ_ENERGY = ("4*epsilon*((sigma/r)^12 - (sigma/r)^6); "
               "sigma = 0.5*(sigma1 + sigma2); epsilon = sqrt(epsilon1*epsilon2)")
 _PUSH_ENERGY = "-(fx*x + fy*y + fz*z)"
+#: Names of the wall forces a Scene adds; their first per-particle parameter
+#: z0 is the centre height at contact (the wall plane plus ``contact``).
+WALL_FORCE_NAMES = ("HSHAKEWallRepulsion", "HSHAKEDoubleLayerWall")
 # B exp(−s/λ) for s ≥ 0, continued linearly (force B/λ) below contact.
 _DOUBLE_LAYER_ENERGY = "select(step(s), b*exp(-s/lambda), b*(1 - s/lambda)); s = z - z0"
 _WALL_ENERGY = (
@@ -521,7 +524,7 @@ class Scene:
         rho = _length(range, "range")
         if not 0.0 < linear_below < 1.0:
             raise ValueError(f"linear_below must lie in (0, 1), got {linear_below!r}")
-        return self._wall_force("HSHAKEWallRepulsion", _WALL_ENERGY, wall_z, contact, indices,
+        return self._wall_force(WALL_FORCE_NAMES[0], _WALL_ENERGY, wall_z, contact, indices,
                                 "add_wall_repulsion",
                                 rho=rho, eps=eps, sc=linear_below * rho)
 
@@ -597,7 +600,7 @@ class Scene:
         """
         b = _energy(strength, "strength")
         debye = _length(debye_length, "debye_length")
-        return self._wall_force("HSHAKEDoubleLayerWall", _DOUBLE_LAYER_ENERGY, wall_z, contact,
+        return self._wall_force(WALL_FORCE_NAMES[1], _DOUBLE_LAYER_ENERGY, wall_z, contact,
                                 indices, "add_double_layer_wall", b=b, **{"lambda": debye})
 
     def __repr__(self):

@@ -25,7 +25,7 @@ from .. import dynamics, hydro, platforms, units
 from ..constraints import geometry, solvers
 from ..errors import (ConstraintViolationError, ConvergenceError, InstabilityError,
                       RadiusMismatchError, TimestepWarning, UnitsWarning, UnsupportedForceError,
-                      WallOverlapWarning, WallPenetrationError)
+                      WallMismatchWarning, WallOverlapWarning, WallPenetrationError)
 from ..results import RunningStatistics
 from . import carriers
 
@@ -428,6 +428,7 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
                              "the first step")
         scene["constraints"] = self._constraint_set(x)
         self._check_units(x[mobile])
+        self._check_walls(context.getSystem())
         self._check_timestep(context, x)
         return scene
 
@@ -474,6 +475,36 @@ class HSHAKEIntegrator(openmm.CustomIntegrator):
                     f"positions span {units.format_length(span)}: bare floats are MD units "
                     "(nm, ps, kJ/mol); give the radius as a Quantity (e.g. 0.5*u.micrometer)",
                     UnitsWarning)
+
+    def _check_walls(self, system):
+        """Warn when a Scene's wall force and the mobility's wall are not the same wall."""
+        from ..builders.scene import WALL_FORCE_NAMES  # (builders import this package)
+
+        a = self._scene["radius"]
+        mobility = self._mobility
+        for k in range(system.getNumForces()):
+            force = system.getForce(k)
+            if force.getName() not in WALL_FORCE_NAMES or force.getNumParticles() == 0:
+                continue
+            plane = force.getParticleParameters(0)[1][0] - a  # z0 minus the default contact
+            if isinstance(mobility, hydro.FreeDraining):
+                return  # no hydrodynamic interactions: a wall has nothing to change
+            if not getattr(mobility, "has_wall", False):
+                self._warn_once(
+                    "wall", f"the System has a wall force ({force.getName()}, force {k}) "
+                    f"at about z = {units.format_length(plane)}, but the mobility "
+                    f"{type(mobility).__name__} has no wall, so the hydrodynamics ignore "
+                    f"it: use RPYWall(..., wall_z={plane * 1e-3:.4g}*u.micrometer) (or "
+                    "LubricatedRPYWall)", WallMismatchWarning)
+                return
+            wall_z = mobility.wall_z.value_in_unit(units.LENGTH)
+            if abs(plane - wall_z) > a:
+                self._warn_once(
+                    "wall", f"the System's wall force ({force.getName()}, force {k}) acts "
+                    f"at about z = {units.format_length(plane)}, but the mobility's "
+                    f"no-slip wall is at z = {units.format_length(wall_z)}: give both the "
+                    "same wall_z", WallMismatchWarning)
+                return
 
     def _check_positions(self, x_all):
         """Checks of positions the user set: constraints satisfied, beads outside the wall."""

@@ -7,6 +7,7 @@ the message must repeat, and the Context, which must be as it was.
 """
 
 import math
+import re
 import warnings
 
 import numpy as np
@@ -242,3 +243,29 @@ def test_error_tolerance_is_a_number_of_radii():
     integ = VariableHSHAKEIntegrator(1e-3, RPY(RADIUS, ETA))
     with pytest.raises(TypeError, match="bead radii"):
         integ.setErrorTolerance(1e-3 * u.micrometer)
+
+
+@pytest.mark.parametrize("mobility, text", [
+    (RPY(RADIUS, ETA), "has no wall"),
+    (RPYWall(RADIUS, ETA, wall_z=-1 * u.micrometer), "-1000 nm (-1 µm)"),
+])
+def test_wall_force_without_the_same_hydrodynamic_wall_warns(mobility, text):
+    from openmm_hshake.errors import WallMismatchWarning
+
+    scene = dimer_scene()
+    scene.add_double_layer_wall(0 * u.micrometer, 2500 * u.kilojoule_per_mole,
+                                20 * u.nanometer)
+    integ = HSHAKEIntegrator(0.01 * u.second, mobility)
+    context = make_context(scene, integ)  # noqa: F841 (the integrator needs its Context)
+    with pytest.warns(WallMismatchWarning, match=re.escape(text)):
+        integ.step(1)
+
+
+def test_matching_walls_and_free_draining_do_not_warn():
+    for mobility in (RPYWall(RADIUS, ETA, wall_z=0 * u.micrometer), FreeDraining(RADIUS, ETA)):
+        scene = dimer_scene()
+        scene.add_double_layer_wall(0 * u.micrometer, 2500 * u.kilojoule_per_mole,
+                                    20 * u.nanometer)
+        integ = HSHAKEIntegrator(0.01 * u.second, mobility)
+        context = make_context(scene, integ)  # noqa: F841
+        integ.step(1)  # (warnings are errors in the test suite)

@@ -20,6 +20,10 @@ import pytest
 
 from openmm_hshake import HSHAKEIntegrator, restore_integrator
 
+# Some 0.1.0 cases pair an unbounded mobility with a wall force, which now warns
+# (WallMismatchWarning) once at bind: expected here, and not what these tests test.
+pytestmark = pytest.mark.filterwarnings("ignore::openmm_hshake.errors.WallMismatchWarning")
+
 DATA = Path(__file__).resolve().parents[1] / "data" / "release_0_1_0"
 META = json.loads((DATA / "release.json").read_text())
 CASES = sorted(META["cases"])
